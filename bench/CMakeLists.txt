@@ -1,0 +1,5 @@
+find_package(benchmark REQUIRED)
+file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(bulge_bench ${BENCH_SOURCES})
+target_link_libraries(bulge_bench PRIVATE bulgekit::bulgekit benchmark::benchmark)
+target_include_directories(bulge_bench PRIVATE ${PROJECT_SOURCE_DIR}/src)

@@ -1,0 +1,5 @@
+// bulge_bench: every benchmark of DESIGN §6 in one executable, so that the
+// ratios the targets speak of are taken within one run on one machine.
+#include <benchmark/benchmark.h>
+
+BENCHMARK_MAIN();

@@ -1,0 +1,8 @@
+# Each fuzz/*_fuzzer.cpp is one libFuzzer target; run them with `make fuzz`.
+file(GLOB FUZZERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_fuzzer.cpp)
+foreach(source IN LISTS FUZZERS)
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE bulgekit::bulgekit)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+endforeach()

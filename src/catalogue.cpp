@@ -1,0 +1,167 @@
+#include "bulgekit/catalogue.h"
+
+#include <charconv>
+#include <cmath>
+#include <set>
+
+#include <fmt/format.h>
+
+namespace bulgekit {
+
+namespace {
+
+std::string describeByte(unsigned char byte) {
+  switch (byte) {
+    case '\t':
+      return "a tab";
+    case 127:
+      return "byte 127 (DEL)";
+    default:
+      return fmt::format("byte {}", static_cast<int>(byte));
+  }
+}
+
+// The way numbers appear in messages: short, but exact enough to find in the file.
+std::string showNumber(double value) { return fmt::format("{}", value); }
+
+}  // namespace
+
+std::optional<std::string> checkName(std::string_view name) {
+  if (name.empty()) return "bulge name is empty; a name needs 1 to 255 characters";
+  if (name.size() > kMaxNameLength) {
+    return fmt::format("bulge name is {} characters long; at most {} are allowed", name.size(),
+                       kMaxNameLength);
+  }
+  for (char c : name) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte == '"') return "bulge name contains a double quote, which cannot be written";
+    if (byte < 32 || byte > 126) {
+      return fmt::format("bulge name contains {}; names use ASCII 32 to 126", describeByte(byte));
+    }
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> checkCode(std::int64_t code) {
+  if (code < 0 || code > kMaxCode) {
+    return fmt::format("bulge code {} is out of range; a code is an integer from 0 to {}", code,
+                       kMaxCode);
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> checkAngle(std::int64_t angle) {
+  if (angle < 0 || angle > kMaxAngle) {
+    return fmt::format("angle {} is out of range; an angle is an integer from 0 to 360", angle);
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> checkKeypointValue(double value) {
+  if (!std::isfinite(value)) return "keypoint value is not a finite number";
+  return std::nullopt;
+}
+
+std::optional<std::string> checkKeypointP(double p, std::optional<double> previous_p) {
+  if (!(p >= 0.0 && p <= 1.0)) {
+    return fmt::format("keypoint p = {} is outside [0, 1] (0 is the joint, 1 the child joint)",
+                       showNumber(p));
+  }
+  if (previous_p && p < *previous_p) {
+    return fmt::format("keypoint p = {} is less than the p = {} before it; p must not decrease",
+                       showNumber(p), showNumber(*previous_p));
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> checkSection(const Section& section) {
+  if (auto error = checkAngle(section.angle)) return error;
+  if (section.keypoints.size() < 2) {
+    return fmt::format("section at angle {} has {} keypoint{}; a section needs at least 2",
+                       section.angle, section.keypoints.size(),
+                       section.keypoints.size() == 1 ? "" : "s");
+  }
+  std::optional<double> previous;
+  for (const Keypoint& k : section.keypoints) {
+    for (double value : {k.p, k.x, k.y}) {
+      if (auto error = checkKeypointValue(value)) return error;
+    }
+    if (auto error = checkKeypointP(k.p, previous)) return error;
+    previous = k.p;
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> checkSectionAngle(int angle, const std::vector<int>& earlier) {
+  for (int seen : earlier) {
+    if (seen == angle) return fmt::format("angle {} appears twice in one bulge", angle);
+    if ((seen == 0 && angle == 360) || (seen == 360 && angle == 0)) {
+      return "angles 0 and 360 name the same place around the bone; a bulge may hold only one";
+    }
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> checkDefinition(const Definition& definition) {
+  if (auto error = checkName(definition.name)) return error;
+  if (auto error = checkCode(definition.code)) return error;
+  if (definition.sections.empty()) {
+    return "bulge has no section; it needs at least one 'angle:' with two keypoints";
+  }
+  std::vector<int> angles;
+  for (const Section& section : definition.sections) {
+    if (auto error = checkSection(section)) return error;
+    if (auto error = checkSectionAngle(section.angle, angles)) return error;
+    angles.push_back(section.angle);
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> checkCatalogue(const Catalogue& catalogue) {
+  std::set<std::int32_t> codes;
+  for (const Definition& definition : catalogue.definitions) {
+    if (auto error = checkDefinition(definition)) {
+      return fmt::format("bulge \"{}\" (code {}): {}", definition.name, definition.code, *error);
+    }
+    if (!codes.insert(definition.code).second) {
+      return fmt::format("bulge code {} is used by more than one definition", definition.code);
+    }
+  }
+  return std::nullopt;
+}
+
+const Definition* findDefinition(const Catalogue& catalogue, std::int32_t code) {
+  for (const Definition& definition : catalogue.definitions) {
+    if (definition.code == code) return &definition;
+  }
+  return nullptr;
+}
+
+const Definition* findDefinition(const Catalogue& catalogue, std::string_view code_or_name) {
+  std::int32_t code = 0;
+  const char* end = code_or_name.data() + code_or_name.size();
+  auto [ptr, ec] = std::from_chars(code_or_name.data(), end, code);
+  if (ec == std::errc() && ptr == end) {
+    if (const Definition* found = findDefinition(catalogue, code)) return found;
+  }
+  for (const Definition& definition : catalogue.definitions) {
+    if (definition.name == code_or_name) return &definition;
+  }
+  return nullptr;
+}
+
+std::optional<std::int32_t> nextFreeCode(const Catalogue& catalogue) {
+  std::set<std::int32_t> used;
+  for (const Definition& definition : catalogue.definitions) used.insert(definition.code);
+  if (used.empty()) return 0;
+  if (*used.rbegin() < kMaxCode) return *used.rbegin() + 1;
+  std::int64_t candidate = 0;
+  for (std::int32_t code : used) {
+    if (code != candidate) break;
+    ++candidate;
+  }
+  if (candidate > kMaxCode) return std::nullopt;
+  return static_cast<std::int32_t>(candidate);
+}
+
+}  // namespace bulgekit

@@ -1,0 +1,28 @@
+#include "bulgekit/diagnostic.h"
+
+#include <algorithm>
+
+namespace bulgekit {
+
+std::string_view severityName(Severity severity) {
+  return severity == Severity::kError ? "error" : "warning";
+}
+
+std::string formatDiagnostic(std::string_view file, const Diagnostic& diagnostic) {
+  std::string out(file);
+  if (diagnostic.line > 0) {
+    out += ':' + std::to_string(diagnostic.line) + ':' + std::to_string(diagnostic.column);
+  }
+  out += ": ";
+  out += severityName(diagnostic.severity);
+  out += ": ";
+  out += diagnostic.message;
+  return out;
+}
+
+bool hasErrors(const std::vector<Diagnostic>& diagnostics) {
+  return std::any_of(diagnostics.begin(), diagnostics.end(),
+                     [](const Diagnostic& d) { return d.severity == Severity::kError; });
+}
+
+}  // namespace bulgekit

@@ -1,0 +1,27 @@
+// Helpers shared by the C++ tests.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace bulgekit::testing {
+
+// The repository's tests/data folder.
+std::filesystem::path testDataDir();
+// The `bulge` executable of this build.
+std::string bulgeExecutable();
+// A fresh, empty folder under the build tree, named after the running test.
+std::filesystem::path makeScratchDir(const std::string& name);
+// The whole file, or an empty string when it cannot be read (the test then fails on content).
+std::string readText(const std::filesystem::path& path);
+void writeText(const std::filesystem::path& path, const std::string& text);
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+// Runs a shell command line, capturing stdout and stderr.
+CommandResult runCommand(const std::string& command_line);
+
+}  // namespace bulgekit::testing

@@ -1,0 +1,34 @@
+#include <iostream>
+
+#include "bulgekit/file_io.h"
+#include "command.h"
+
+namespace bulge {
+
+void printError(std::string_view message) { std::cerr << "bulge: " << message << '\n'; }
+
+void printDiagnostics(std::string_view file, const std::vector<bulgekit::Diagnostic>& diagnostics) {
+  for (const bulgekit::Diagnostic& d : diagnostics) {
+    std::cerr << bulgekit::formatDiagnostic(file, d) << '\n';
+  }
+}
+
+LoadedCatalogue loadCatalogueFile(const std::string& path) {
+  LoadedCatalogue loaded;
+  loaded.display_name = path == "-" ? "<stdin>" : path;
+  bulgekit::FileRead file = bulgekit::readFile(path);
+  if (!file.contents) {
+    printError(file.error);
+    return loaded;
+  }
+  loaded.text = std::move(*file.contents);
+  loaded.read = bulgekit::readCatalogue(loaded.text);
+  loaded.ok = true;
+  return loaded;
+}
+
+int exitCodeFor(const bulgekit::ReadResult& read) {
+  return read.ok() && read.catalogue.skipped.empty() ? kExitOk : kExitFaulty;
+}
+
+}  // namespace bulge

@@ -1,0 +1,79 @@
+// bulge fmt FILE [-i] [--check]: the canonical form of a catalogue.
+#include <fmt/format.h>
+
+#include <iostream>
+#include <memory>
+
+#include "bulgekit/file_io.h"
+#include "command.h"
+
+namespace bulge {
+namespace {
+
+struct FmtOptions {
+  std::string file;
+  bool in_place = false;
+  bool check = false;
+};
+
+int runFmt(const FmtOptions& options) {
+  LoadedCatalogue loaded = loadCatalogueFile(options.file);
+  if (!loaded.ok) return kExitUsage;
+  printDiagnostics(loaded.display_name, loaded.read.diagnostics);
+  const std::string canonical = bulgekit::writeCatalogue(loaded.read.catalogue);
+  if (options.check) {
+    if (canonical != loaded.text || !loaded.read.catalogue.skipped.empty()) {
+      printError(loaded.display_name + " is not in canonical form (bulge fmt -i rewrites it)");
+      return kExitFaulty;
+    }
+    return kExitOk;
+  }
+  if (!options.in_place) {
+    std::cout << canonical;
+    return exitCodeFor(loaded.read);
+  }
+  if (options.file == "-") {
+    printError("-i needs a file, not standard input");
+    return kExitUsage;
+  }
+  if (!loaded.read.catalogue.skipped.empty()) {
+    std::string names;
+    for (const bulgekit::SkippedText& s : loaded.read.catalogue.skipped) {
+      names += fmt::format("\n  line {}: {}{}", s.reason.line,
+                           s.reason.bulge ? "\"" + *s.reason.bulge + "\"" : std::string("(no name)"),
+                           s.reason.code ? fmt::format(" code {}", *s.reason.code) : std::string());
+    }
+    printError(fmt::format("not rewriting {}: {} definition{} could not be read and would not be "
+                           "canonical; fix {} first:{}",
+                           loaded.display_name, loaded.read.catalogue.skipped.size(),
+                           loaded.read.catalogue.skipped.size() == 1 ? "" : "s",
+                           loaded.read.catalogue.skipped.size() == 1 ? "it" : "them", names));
+    return kExitFaulty;
+  }
+  if (canonical == loaded.text) return kExitOk;
+  if (std::string error = bulgekit::writeFileAtomically(options.file, canonical, options.file + ".bak");
+      !error.empty()) {
+    printError(error);
+    return kExitUsage;
+  }
+  return kExitOk;
+}
+
+void setupFmt(CLI::App& app) {
+  auto options = std::make_shared<FmtOptions>();
+  CLI::App* command = app.add_subcommand("fmt", "Write a bulge_types file in canonical form");
+  command->footer(
+      "Canonical form: one definition after another with a blank line between, numbers\n"
+      "as %.6f when that reads back exactly. -i keeps the previous file as FILE.bak and\n"
+      "refuses when a definition could not be read, naming it.\n\n"
+      "Example:\n  bulge fmt misc_data/bulge_types --check\n  bulge fmt misc_data/bulge_types -i");
+  command->add_option("FILE", options->file, "The bulge_types file, or - for stdin")->required();
+  command->add_flag("-i,--in-place", options->in_place, "Rewrite the file in place");
+  command->add_flag("--check", options->check, "Exit 1 when the file is not canonical");
+  command->callback([options] { exitCode() = runFmt(*options); });
+}
+
+BULGE_COMMAND(40, setupFmt);
+
+}  // namespace
+}  // namespace bulge

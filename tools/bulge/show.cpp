@@ -1,0 +1,49 @@
+// bulge show FILE CODE|NAME [--json]: one definition, in canonical form.
+#include <iostream>
+#include <memory>
+
+#include "bulgekit/catalogue_json.h"
+#include "command.h"
+
+namespace bulge {
+namespace {
+
+struct ShowOptions {
+  std::string file;
+  std::string key;
+  bool json = false;
+};
+
+int runShow(const ShowOptions& options) {
+  LoadedCatalogue loaded = loadCatalogueFile(options.file);
+  if (!loaded.ok) return kExitUsage;
+  printDiagnostics(loaded.display_name, loaded.read.diagnostics);
+  const bulgekit::Definition* definition = bulgekit::findDefinition(loaded.read.catalogue, options.key);
+  if (!definition) {
+    printError("no bulge with the code or name '" + options.key + "' in " + loaded.display_name);
+    return kExitFaulty;
+  }
+  if (options.json) {
+    std::cout << bulgekit::definitionToJson(*definition) << '\n';
+  } else {
+    std::cout << bulgekit::writeDefinition(*definition);
+  }
+  return kExitOk;
+}
+
+void setupShow(CLI::App& app) {
+  auto options = std::make_shared<ShowOptions>();
+  CLI::App* command = app.add_subcommand("show", "Print one bulge definition in canonical form");
+  command->footer(
+      "The definition is found by its code, or else by its name.\n\n"
+      "Example:\n  bulge show misc_data/bulge_types 5\n  bulge show misc_data/bulge_types Biceps --json");
+  command->add_option("FILE", options->file, "The bulge_types file, or - for stdin")->required();
+  command->add_option("KEY", options->key, "The definition's code or name")->required();
+  command->add_flag("--json", options->json, "Print the definition as JSON");
+  command->callback([options] { exitCode() = runShow(*options); });
+}
+
+BULGE_COMMAND(30, setupShow);
+
+}  // namespace
+}  // namespace bulge
