@@ -7,6 +7,13 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
+# Several build trees (Release, sanitizers, fuzzing) compile the same sources:
+# ccache shares what they have in common.
+find_program(BULGEKIT_CCACHE ccache)
+if(BULGEKIT_CCACHE)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${BULGEKIT_CCACHE})
+endif()
+
 option(BULGEKIT_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(BULGEKIT_BENCH "Build the benchmarks" ON)
 option(BULGEKIT_TESTS "Build the tests" ON)
@@ -52,12 +59,15 @@ bulgekit_embed(dataFiles ${PROJECT_SOURCE_DIR}/data ${CMAKE_BINARY_DIR}/embedded
 file(GLOB_RECURSE BULGEKIT_WEB_FILES RELATIVE ${PROJECT_SOURCE_DIR}/web CONFIGURE_DEPENDS
      ${PROJECT_SOURCE_DIR}/web/*)
 set(BULGEKIT_WEB_VENDOR "")
-if(EXISTS ${PROJECT_SOURCE_DIR}/node_modules/three/build/three.module.js)
-  # three.js is installed from npm by scripts/setup.sh and shipped inside the binary.
-  configure_file(${PROJECT_SOURCE_DIR}/node_modules/three/build/three.module.js
-                 ${CMAKE_BINARY_DIR}/web_vendor/vendor/three.module.js COPYONLY)
-  set(BULGEKIT_WEB_VENDOR vendor/three.module.js)
-endif()
+# three.js is installed from npm by scripts/setup.sh and shipped inside the
+# binary; three.module.js imports three.core.js, so both go.
+foreach(vendor_file three.module.js three.core.js)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/node_modules/three/build/${vendor_file})
+    configure_file(${PROJECT_SOURCE_DIR}/node_modules/three/build/${vendor_file}
+                   ${CMAKE_BINARY_DIR}/web_vendor/vendor/${vendor_file} COPYONLY)
+    list(APPEND BULGEKIT_WEB_VENDOR vendor/${vendor_file})
+  endif()
+endforeach()
 bulgekit_embed(webFiles ${PROJECT_SOURCE_DIR}/web ${CMAKE_BINARY_DIR}/embedded_web.cpp ${BULGEKIT_WEB_FILES})
 if(BULGEKIT_WEB_VENDOR)
   bulgekit_embed(webVendorFiles ${CMAKE_BINARY_DIR}/web_vendor ${CMAKE_BINARY_DIR}/embedded_web_vendor.cpp

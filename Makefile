@@ -33,8 +33,11 @@ test-asan: asan
 # Every test, in the Release build and again under AddressSanitizer and UBSan.
 test: test-release test-asan
 
+# The main job. The README's pictures are the ones this run draws.
 demo: build
-	./$(BUILD)/bin/bulge demo
+	./$(BUILD)/bin/bulge demo bulge-demo
+	@mkdir -p docs/images
+	@cp bulge-demo/out/biceps_plot.png bulge-demo/out/arm_compare.png docs/images/
 
 bench: build
 	./$(BUILD)/bin/bulge_bench

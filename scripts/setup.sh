@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(
-  build-essential cmake pkg-config git
+  build-essential cmake pkg-config git ccache
   libtinygltf-dev libeigen3-dev libcli11-dev libfmt-dev nlohmann-json3-dev
   libcpp-httplib-dev libcairo2-dev fonts-dejavu-core
   libgtest-dev libgmock-dev libbenchmark-dev librapidcheck-dev

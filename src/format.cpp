@@ -1,12 +1,12 @@
 #include "bulgekit/format.h"
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
-#include <cstdio>
+#include <cstdint>
 #include <limits>
-#include <set>
-#include <unordered_map>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -21,140 +21,209 @@ constexpr std::string_view kCodeKeyword = "code:";
 constexpr std::string_view kAngleKeyword = "angle:";
 constexpr std::string_view kUtf8Bom = "\xEF\xBB\xBF";
 
+// One lookup per byte in the scanning loops: 1 for the blanks, 2 for the line break.
+constexpr std::array<unsigned char, 256> kSpaceClass = [] {
+  std::array<unsigned char, 256> table{};
+  table[' '] = 1;
+  table['\t'] = 1;
+  table['\r'] = 1;  // a lone CR separates tokens but does not start a line
+  table['\n'] = 2;
+  return table;
+}();
+
+bool isSpace(char c) {
+  return kSpaceClass[static_cast<unsigned char>(c)] != 0;
+}
+
+// Where a token starts. The column is derived on demand, as only diagnostics need it.
+struct Place {
+  std::size_t offset = 0;
+  std::size_t line_start = 0;
+  int line = 1;
+};
+
 struct Token {
   std::string_view text;  // empty only at the end of the text
-  std::size_t offset = 0;
-  int line = 1;
-  int column = 1;
+  Place at;
   bool quoted = false;        // began with a double quote
   bool unterminated = false;  // a quote with no closing quote on its line
 
   [[nodiscard]] bool atEnd() const { return text.empty(); }
   [[nodiscard]] bool is(std::string_view keyword) const { return !quoted && text == keyword; }
+  [[nodiscard]] std::size_t end() const { return at.offset + text.size(); }
 };
 
-// Splits the text into whitespace-separated tokens. A token that starts with a
-// double quote runs to the next double quote on the same line, so that a name
-// may hold spaces; line and column are tracked here and nowhere else.
-class Lexer {
- public:
-  explicit Lexer(std::string_view text) : text_(text) {
-    if (text_.substr(0, kUtf8Bom.size()) == kUtf8Bom) {
-      pos_ = kUtf8Bom.size();
-      line_start_ = pos_;  // the BOM is not a column
-    }
-  }
-
-  Token next() {
-    skipWhitespace();
-    Token token;
-    token.offset = pos_;
-    token.line = line_;
-    token.column = static_cast<int>(pos_ - line_start_) + 1;
-    if (pos_ == text_.size()) return token;
-    const std::size_t start = pos_;
-    if (text_[pos_] == '"') {
-      token.quoted = true;
-      std::size_t end = start + 1;
-      while (end < text_.size() && text_[end] != '"' && text_[end] != '\n') ++end;
-      if (end < text_.size() && text_[end] == '"') {
-        pos_ = end + 1;
-      } else {
-        token.unterminated = true;
-        pos_ = end;
-      }
-    } else {
-      while (pos_ < text_.size() && !isSpace(text_[pos_])) ++pos_;
-    }
-    token.text = text_.substr(start, pos_ - start);
-    return token;
-  }
-
-  [[nodiscard]] std::size_t size() const { return text_.size(); }
-
- private:
-  static bool isSpace(char c) { return c == ' ' || c == '\n' || c == '\t' || c == '\r'; }
-
-  void skipWhitespace() {
-    while (pos_ < text_.size()) {
-      const char c = text_[pos_];
-      if (c == '\n') {
-        ++line_;
-        line_start_ = ++pos_;
-      } else if (c == ' ' || c == '\t' || c == '\r') {
-        ++pos_;
-      } else {
-        break;
-      }
-    }
-  }
-
-  std::string_view text_;
-  std::size_t pos_ = 0;
-  std::size_t line_start_ = 0;
-  int line_ = 1;
-};
-
-// A token shown in a message: cut short so that a stray megabyte stays readable.
-std::string quoteToken(const Token& token) {
+// A token or byte shown in a message: cut short so that a stray megabyte stays
+// readable, and bytes outside printable ASCII escaped so that the message is
+// plain ASCII whatever the file held.
+std::string showText(std::string_view text) {
   constexpr std::size_t kShown = 40;
-  if (token.text.size() <= kShown) return fmt::format("'{}'", token.text);
-  return fmt::format("'{}...'", token.text.substr(0, kShown));
+  std::string out = "'";
+  for (std::size_t i = 0; i < text.size() && i < kShown; ++i) {
+    const auto byte = static_cast<unsigned char>(text[i]);
+    if (byte >= 32 && byte <= 126) {
+      out += static_cast<char>(byte);
+    } else {
+      out += fmt::format("\\x{:02X}", byte);
+    }
+  }
+  if (text.size() > kShown) out += "...";
+  out += '\'';
+  return out;
+}
+
+// A run of digits shown in a message, cut short like showText() but unquoted.
+std::string shortened(std::string_view digits) {
+  constexpr std::size_t kShown = 40;
+  if (digits.size() <= kShown) return std::string(digits);
+  return std::string(digits.substr(0, kShown)) + "...";
 }
 
 std::string describeFound(const Token& token) {
   if (token.atEnd()) return "the end of the file";
-  return quoteToken(token);
+  return showText(token.text);
 }
 
-bool looksNumeric(std::string_view text) {
-  if (text.empty()) return false;
-  const char c = text.front();
+bool isHexadecimal(std::string_view text) {
+  if (!text.empty() && text.front() == '-') text.remove_prefix(1);
+  return text.size() >= 2 && text[0] == '0' && (text[1] == 'x' || text[1] == 'X');
+}
+
+// A token that is meant as a number, right or wrong: it starts like one, or it
+// is one of the spellings (nan, inf, infinity) that from_chars accepts.
+bool looksNumeric(const Token& token) {
+  if (token.atEnd() || token.quoted) return false;
+  const char c = token.text.front();
   if ((c >= '0' && c <= '9') || c == '-' || c == '+' || c == '.') return true;
-  // nan and inf are numbers to a C library; name them as such in the error.
-  const auto lower = [](char ch) { return static_cast<char>(ch | 0x20); };
-  return text.size() >= 3 && ((lower(text[0]) == 'n' && lower(text[1]) == 'a' && lower(text[2]) == 'n') ||
-                              (lower(text[0]) == 'i' && lower(text[1]) == 'n' && lower(text[2]) == 'f'));
+  double value = 0;
+  const char* end = token.text.data() + token.text.size();
+  const auto [ptr, ec] = std::from_chars(token.text.data(), end, value);
+  return ec == std::errc() && ptr == end;
 }
 
 struct Fault {
-  Token at;
+  Place at;
   std::string message;
 };
 
+// What the duplicate passes need of an accepted definition, kept small as
+// there is one per definition of the file.
 struct AcceptedDefinition {
-  std::size_t index = 0;  // in the catalogue
-  Token name_token;
-  Token code_token;
+  std::size_t name_offset = 0;
+  std::size_t code_offset = 0;
+  int name_line = 0;
+  int code_line = 0;
+};
+
+// A key and the index of its definition, sorted to find duplicates: one
+// sequential pass and a sort cost far less than a hash table probed at
+// random once per definition.
+struct KeyedIndex {
+  std::uint64_t key = 0;
+  std::uint32_t index = 0;
+  bool operator<(const KeyedIndex& other) const {
+    return key != other.key ? key < other.key : index < other.index;
+  }
 };
 
 class Reader {
  public:
-  explicit Reader(std::string_view text) : text_(text), lexer_(text) { advance(); }
+  explicit Reader(std::string_view text) : text_(text) {
+    if (text_.substr(0, kUtf8Bom.size()) == kUtf8Bom) {
+      text_start_ = kUtf8Bom.size();  // the BOM is not a column
+      pos_ = text_start_;
+      line_start_ = text_start_;
+    }
+  }
 
   ReadResult run() {
-    if (!token_.atEnd() && !token_.is(kBulgeKeyword)) {
-      const Token start = token_;
-      skip(start, Fault{start, "text before the first 'bulge:' belongs to no bulge definition"},
+    if (Token first = peek(); !first.atEnd() && !first.is(kBulgeKeyword)) {
+      skip(first.at.offset,
+           Fault{first.at, "text before the first 'bulge:' belongs to no bulge definition"},
            std::nullopt, std::nullopt);
     }
-    while (!token_.atEnd()) readDefinition();
+    while (!peek().atEnd()) readDefinition();
+    warnDuplicateNames();
     reassignDuplicateCodes();
+    // Duplicate-code warnings are found last but belong where their code stands.
     std::stable_sort(result_.diagnostics.begin(), result_.diagnostics.end(),
                      [](const Diagnostic& a, const Diagnostic& b) { return a.offset < b.offset; });
     return std::move(result_);
   }
 
  private:
-  void advance() { token_ = lexer_.next(); }
+  // --- scanning ---------------------------------------------------------------
 
-  Diagnostic diagnosticAt(const Token& at, Severity severity, std::string message,
-                          const std::optional<std::string>& name,
-                          std::optional<std::int32_t> code) const {
+  void skipWhitespace() {
+    while (pos_ < text_.size()) {
+      const unsigned char kind = kSpaceClass[static_cast<unsigned char>(text_[pos_])];
+      if (kind == 0) break;
+      ++pos_;
+      if (kind == 2) {
+        ++line_;
+        line_start_ = pos_;
+      }
+    }
+  }
+
+  Place here() const { return Place{pos_, line_start_, line_}; }
+
+  // The place of `offset` on `line`, for the few diagnostics made after the scan has moved on.
+  Place placeAt(std::size_t offset, int line) const {
+    std::size_t line_start = offset;
+    while (line_start > text_start_ && text_[line_start - 1] != '\n') --line_start;
+    return Place{offset, line_start, line};
+  }
+
+  // The next token, without consuming it. A token that starts with a double
+  // quote runs to the next double quote on the same line, so that a name may
+  // hold spaces; any other token runs to the next whitespace.
+  Token peek() {
+    skipWhitespace();
+    Token token;
+    token.at = here();
+    if (pos_ == text_.size()) return token;
+    std::size_t end = pos_;
+    if (text_[pos_] == '"') {
+      token.quoted = true;
+      ++end;
+      while (end < text_.size() && text_[end] != '"' && text_[end] != '\n') ++end;
+      if (end < text_.size() && text_[end] == '"') {
+        ++end;
+      } else {
+        token.unterminated = true;
+      }
+    } else {
+      while (end < text_.size() && !isSpace(text_[end])) ++end;
+    }
+    token.text = text_.substr(pos_, end - pos_);
+    return token;
+  }
+
+  // Tokens never hold a line break, so consuming one leaves the line as it is.
+  void consume(const Token& token) { pos_ = token.end(); }
+
+  // The keypoint fast path, at a token's first byte: one from_chars straight
+  // over the text is both the scan and the conversion. Succeeds only for a
+  // whole, finite token; anything else is left for the slow path to explain.
+  bool parseNumber(double& value) {
+    const char* begin = text_.data() + pos_;
+    const char* end = text_.data() + text_.size();
+    const auto [ptr, ec] = std::from_chars(begin, end, value);
+    if (ec != std::errc() || (ptr != end && !isSpace(*ptr)) || !std::isfinite(value)) return false;
+    pos_ = static_cast<std::size_t>(ptr - text_.data());
+    return true;
+  }
+
+  // --- diagnostics ------------------------------------------------------------
+
+  static Diagnostic diagnosticAt(const Place& at, Severity severity, std::string message,
+                                 const std::optional<std::string>& name,
+                                 std::optional<std::int32_t> code) {
     Diagnostic d;
     d.severity = severity;
     d.line = at.line;
-    d.column = at.column;
+    d.column = static_cast<int>(at.offset - at.line_start) + 1;
     d.offset = at.offset;
     d.message = std::move(message);
     d.bulge = name;
@@ -164,226 +233,399 @@ class Reader {
 
   // Drops the definition that began at `start`: one error for its first fault,
   // then on to the next `bulge:`, keeping the text so a save can write it back.
-  void skip(const Token& start, Fault fault, const std::optional<std::string>& name,
+  void skip(std::size_t start, Fault fault, const std::optional<std::string>& name,
             std::optional<std::int32_t> code) {
-    Diagnostic reason = diagnosticAt(fault.at, Severity::kError, std::move(fault.message), name, code);
+    Diagnostic reason =
+        diagnosticAt(fault.at, Severity::kError, std::move(fault.message), name, code);
     result_.diagnostics.push_back(reason);
-    while (!token_.atEnd() && !token_.is(kBulgeKeyword)) advance();
-    std::size_t end = token_.atEnd() ? text_.size() : token_.offset;
-    while (end > start.offset && (text_[end - 1] == ' ' || text_[end - 1] == '\n' ||
-                                  text_[end - 1] == '\t' || text_[end - 1] == '\r')) {
-      --end;
+    for (Token token = peek(); !token.atEnd() && !token.is(kBulgeKeyword); token = peek()) {
+      consume(token);
     }
+    std::size_t end = pos_;
+    while (end > start && isSpace(text_[end - 1])) --end;
     result_.catalogue.skipped.push_back(SkippedText{result_.catalogue.definitions.size(),
-                                                    std::string(text_.substr(start.offset, end - start.offset)),
+                                                    std::string(text_.substr(start, end - start)),
                                                     std::move(reason)});
   }
 
-  // Reads an integer after `keyword`. The value is returned wide so that the
-  // range check can name values beyond 32 bits.
-  std::optional<std::int64_t> readInteger(std::string_view what, Fault& fault) {
-    const std::string_view text = token_.text;
+  // What to say when a token is none of the things that may stand where it is.
+  static Fault unexpected(const Token& token, std::string_view expected) {
+    if (token.atEnd()) {
+      return {token.at, fmt::format("unexpected end of the file; expected {}", expected)};
+    }
+    const bool is_keyword =
+        token.is(kBulgeKeyword) || token.is(kCodeKeyword) || token.is(kAngleKeyword);
+    if (!token.quoted && !is_keyword) {
+      for (std::string_view word : {kBulgeKeyword, kCodeKeyword, kAngleKeyword}) {
+        if (token.text.starts_with(word)) {
+          return {token.at, fmt::format("expected {}, found {}; a keyword is followed by a space",
+                                        expected, showText(token.text))};
+        }
+      }
+      if (token.text.back() == ':') {
+        return {token.at, fmt::format("unknown keyword {}; the keywords are 'bulge:', 'code:' and "
+                                      "'angle:', in lower case",
+                                      showText(token.text))};
+      }
+    }
+    return {token.at, fmt::format("expected {}, found {}", expected, showText(token.text))};
+  }
+
+  // Why a token meant as a number is not one; `what` is "a number" or "an integer code" etc.
+  static std::string badNumber(const Token& token, std::string_view what) {
+    if (isHexadecimal(token.text)) {
+      return fmt::format("expected {}, found {}; numbers are decimal, not hexadecimal", what,
+                         showText(token.text));
+    }
+    if (token.text.front() == '+') {
+      return fmt::format("expected {}, found {}; a number has no leading '+'", what,
+                         showText(token.text));
+    }
+    return fmt::format("expected {}, found {}", what, showText(token.text));
+  }
+
+  // A code or an angle. Returned wide so that the range check can name values
+  // beyond 32 bits, with the place of the token; nullopt with `fault` set when
+  // the token is not an integer.
+  std::optional<std::int64_t> readInteger(std::string_view what, Place& at, Fault& fault) {
+    const Token token = peek();
+    at = token.at;
     std::int64_t value = 0;
-    const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-    if (token_.atEnd()) {
-      fault = {token_, fmt::format("unexpected end of the file; expected an integer {}", what)};
-    } else if (ec == std::errc::result_out_of_range && ptr == text.data() + text.size()) {
-      fault = {token_, fmt::format("{} {} is far out of range", what, text)};
-    } else if (token_.quoted || ec != std::errc() || ptr != text.data() + text.size()) {
-      fault = {token_, fmt::format("expected an integer {}, found {}", what, quoteToken(token_))};
-    } else {
+    const char* end = token.text.data() + token.text.size();
+    const auto [ptr, ec] = std::from_chars(token.text.data(), end, value);
+    if (ec == std::errc() && ptr == end && !token.atEnd()) {
+      consume(token);
       return value;
     }
-    return std::nullopt;
-  }
-
-  std::optional<double> readNumber(Fault& fault) {
-    const std::string_view text = token_.text;
-    double value = 0;
-    const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-    if (ec == std::errc() && ptr == text.data() + text.size()) {
-      if (std::isfinite(value)) return value;
-      fault = {token_, fmt::format("{} is not a finite number", quoteToken(token_))};
-    } else if (ec == std::errc::result_out_of_range) {
-      fault = {token_, fmt::format("{} is out of the range of a double", quoteToken(token_))};
+    const std::string expected = fmt::format("an integer {}", what);
+    if (!looksNumeric(token)) {
+      fault = unexpected(token, expected);
+    } else if (ec == std::errc::result_out_of_range && ptr == end) {
+      // Every digit read but too many of them: the same words as checkCode() and checkAngle().
+      fault = {token.at, what == "code" ? fmt::format("bulge code {} is out of range; a code is an "
+                                                      "integer from 0 to {}",
+                                                      shortened(token.text), kMaxCode)
+                                        : fmt::format("angle {} is out of range; an angle is an "
+                                                      "integer from 0 to 360",
+                                                      shortened(token.text))};
     } else {
-      fault = {token_, fmt::format("{} is not a decimal number", quoteToken(token_))};
+      fault = {token.at, badNumber(token, expected)};
     }
     return std::nullopt;
   }
 
-  // What to say when a definition's next token is none of the things that may follow.
-  Fault unexpected(std::string_view expected) const {
-    if (token_.atEnd()) return {token_, fmt::format("unexpected end of the file; expected {}", expected)};
-    if (!token_.quoted && token_.text.back() == ':' && !token_.is(kBulgeKeyword) &&
-        !token_.is(kCodeKeyword) && !token_.is(kAngleKeyword)) {
-      return {token_, fmt::format("unknown keyword {}; the keywords are 'bulge:', 'code:' and "
-                                  "'angle:', in lower case",
-                                  quoteToken(token_))};
+  // The keypoint number at `token`, which the fast path refused: say why.
+  static Fault badKeypointNumber(const Token& token) {
+    double value = 0;
+    const char* end = token.text.data() + token.text.size();
+    const auto [ptr, ec] = std::from_chars(token.text.data(), end, value);
+    if (ec == std::errc() && ptr == end) {
+      return {token.at, fmt::format("{} is not a finite number; keypoint values are finite decimal "
+                                    "numbers",
+                                    showText(token.text))};
     }
-    return {token_, fmt::format("expected {}, found {}", expected, quoteToken(token_))};
+    if (ec == std::errc::result_out_of_range && ptr == end) {
+      return {token.at, fmt::format("{} is out of the range of a double", showText(token.text))};
+    }
+    return {token.at, badNumber(token, "a decimal number")};
   }
+
+  // --- definitions ------------------------------------------------------------
 
   void readDefinition() {
-    const Token start = token_;
+    const Token start = peek();  // `bulge:`, as run() and skip() leave it
+    consume(start);
     std::optional<std::string> name;
     std::optional<std::int32_t> code;
-    auto fail = [&](Fault fault) { skip(start, std::move(fault), name, code); };
-    advance();
+    auto fail = [&](Fault fault) {
+      if (code) skipped_codes_.push_back(*code);
+      skip(start.at.offset, std::move(fault), name, code);
+    };
 
-    if (!token_.quoted) return fail(unexpected("a bulge name in double quotes after 'bulge:'"));
-    if (token_.unterminated) return fail({token_, "bulge name has no closing double quote on its line"});
-    const Token name_token = token_;
-    const std::string_view raw_name = token_.text.substr(1, token_.text.size() - 2);
-    if (auto error = checkName(raw_name)) return fail({token_, *error});
-    name = std::string(raw_name);
-    advance();
-
-    if (!token_.is(kCodeKeyword)) return fail(unexpected("'code:' after the bulge name"));
-    advance();
-    const Token code_token = token_;
-    Fault fault;
-    const std::optional<std::int64_t> wide_code = readInteger("code", fault);
-    if (!wide_code) return fail(std::move(fault));
-    if (auto error = checkCode(*wide_code)) return fail({token_, *error});
-    code = static_cast<std::int32_t>(*wide_code);
-    codes_read_.push_back(*code);
-    advance();
-
-    Definition definition;
-    definition.name = *name;
-    definition.code = *code;
-    std::vector<int> angles;
-    if (!token_.is(kAngleKeyword)) {
-      if (token_.atEnd() || token_.is(kBulgeKeyword)) {
-        return fail({start, "bulge has no section; it needs at least one 'angle:' with two keypoints"});
-      }
-      if (looksNumeric(token_.text)) {
-        return fail({token_, "keypoint before any 'angle:'; a section starts with 'angle: N'"});
-      }
-      return fail(unexpected("'angle:' to start a section"));
+    const Token name_token = peek();
+    if (!name_token.quoted) {
+      return fail(unexpected(name_token, "a bulge name in double quotes after 'bulge:'"));
     }
-    while (token_.is(kAngleKeyword)) {
-      const Token angle_token = token_;
-      advance();
-      const std::optional<std::int64_t> angle = readInteger("angle", fault);
-      if (!angle) return fail(std::move(fault));
-      if (auto error = checkAngle(*angle)) return fail({token_, *error});
-      if (auto error = checkSectionAngle(static_cast<int>(*angle), angles)) {
-        return fail({token_, *error});
-      }
-      angles.push_back(static_cast<int>(*angle));
-      advance();
+    if (name_token.unterminated) {
+      return fail({name_token.at, "bulge name has no closing double quote on its line"});
+    }
+    const std::string_view raw_name = name_token.text.substr(1, name_token.text.size() - 2);
+    if (auto error = checkName(raw_name))
+      return fail({nameFaultPlace(name_token, raw_name), *error});
+    consume(name_token);
+    name = std::string(raw_name);
+    if (pos_ < text_.size() && !isSpace(text_[pos_])) {
+      const Token glued = peek();
+      return fail({glued.at, fmt::format("the bulge name's closing double quote must be followed "
+                                         "by a space, found {}",
+                                         showText(glued.text))});
+    }
 
+    const Token code_keyword = peek();
+    if (!code_keyword.is(kCodeKeyword))
+      return fail(unexpected(code_keyword, "'code:' after the bulge name"));
+    consume(code_keyword);
+    Fault fault;
+    Place code_at;
+    const std::optional<std::int64_t> wide_code = readInteger("code", code_at, fault);
+    if (!wide_code) return fail(std::move(fault));
+    if (auto error = checkCode(*wide_code)) return fail({code_at, *error});
+    code = static_cast<std::int32_t>(*wide_code);
+    max_code_read_ = std::max(max_code_read_, *code);
+
+    sections_.clear();
+    angles_.clear();
+    Token next = peek();
+    if (!next.is(kAngleKeyword)) {
+      if (next.is(kBulgeKeyword)) {
+        return fail(
+            {start.at, "bulge has no section; it needs at least one 'angle:' with two keypoints"});
+      }
+      if (looksNumeric(next)) {
+        return fail({next.at, "keypoint before any 'angle:'; a section starts with 'angle: N'"});
+      }
+      return fail(unexpected(next, "'angle:' to start a section"));
+    }
+    while (next.is(kAngleKeyword)) {
+      const Place angle_keyword_at = next.at;
+      consume(next);
+      Place angle_at;
+      const std::optional<std::int64_t> angle = readInteger("angle", angle_at, fault);
+      if (!angle) return fail(std::move(fault));
+      if (auto error = checkAngle(*angle)) return fail({angle_at, *error});
+      if (auto error = checkSectionAngle(static_cast<int>(*angle), angles_))
+        return fail({angle_at, *error});
+      angles_.push_back(static_cast<int>(*angle));
+
+      if (auto section_fault = readKeypoints(next)) return fail(std::move(*section_fault));
+      if (!next.atEnd() && !next.is(kAngleKeyword) && !next.is(kBulgeKeyword)) {
+        return fail(unexpected(next, keypoints_.size() < 2 ? "a keypoint (p x y)"
+                                                           : "a keypoint, 'angle:' or 'bulge:'"));
+      }
       Section section;
       section.angle = static_cast<int>(*angle);
-      std::optional<double> previous_p;
-      while (!token_.atEnd() && !token_.quoted && looksNumeric(token_.text)) {
-        const Token keypoint_token = token_;
-        double values[3];
-        for (int i = 0; i < 3; ++i) {
-          if (token_.atEnd() || token_.quoted || !looksNumeric(token_.text)) {
-            return fail({keypoint_token,
-                         fmt::format("incomplete keypoint: found {} of its 3 numbers (p x y) before {}",
-                                     i, describeFound(token_))});
-          }
-          const std::optional<double> value = readNumber(fault);
-          if (!value) return fail(std::move(fault));
-          values[i] = *value;
-          advance();
-        }
-        if (auto error = checkKeypointP(values[0], previous_p)) return fail({keypoint_token, *error});
-        previous_p = values[0];
-        section.keypoints.push_back(Keypoint{values[0], values[1], values[2]});
-      }
+      section.keypoints.assign(keypoints_.begin(), keypoints_.end());
       if (section.keypoints.size() < 2) {
-        if (auto error = checkSection(section)) return fail({angle_token, *error});
+        if (auto error = checkSection(section)) return fail({angle_keyword_at, *error});
       }
-      definition.sections.push_back(std::move(section));
+      sections_.push_back(std::move(section));
     }
-    if (!token_.atEnd() && !token_.is(kBulgeKeyword)) {
-      return fail(unexpected("a keypoint, 'angle:' or 'bulge:'"));
+    if (!next.atEnd() && !next.is(kBulgeKeyword)) {
+      return fail(unexpected(next, "a keypoint, 'angle:' or 'bulge:'"));
     }
-    accept(std::move(definition), name_token, code_token);
+
+    Definition definition;
+    definition.name = std::move(*name);
+    definition.code = *code;
+    definition.sections.assign(std::make_move_iterator(sections_.begin()),
+                               std::make_move_iterator(sections_.end()));
+    accept(std::move(definition), name_token.at, code_at);
   }
 
-  void accept(Definition definition, const Token& name_token, const Token& code_token) {
-    const auto [it, inserted] = names_.try_emplace(definition.name, name_token.line);
-    if (!inserted) {
-      result_.diagnostics.push_back(diagnosticAt(
-          name_token, Severity::kWarning,
-          fmt::format("bulge name \"{}\" is also used by the bulge at line {}", definition.name,
-                      it->second),
-          definition.name, definition.code));
+  // The name's first faulty byte, or its opening quote when the fault is its length.
+  static Place nameFaultPlace(const Token& name_token, std::string_view raw_name) {
+    Place at = name_token.at;
+    for (std::size_t i = 0; i < raw_name.size(); ++i) {
+      const auto byte = static_cast<unsigned char>(raw_name[i]);
+      if (byte < 32 || byte > 126) {
+        if (raw_name.size() <= kMaxNameLength) at.offset += 1 + i;
+        break;
+      }
     }
-    accepted_.push_back({result_.catalogue.definitions.size(), name_token, code_token});
-    result_.catalogue.definitions.push_back(std::move(definition));
+    return at;
+  }
+
+  // Reads the keypoints of one section into keypoints_, up to the first token
+  // that is not a number, which is left in `next`. Returns the fault of a bad keypoint.
+  std::optional<Fault> readKeypoints(Token& next) {
+    keypoints_.clear();
+    double previous_p = 0;  // also the lower bound of the first p
+    for (;;) {
+      double values[3];
+      skipWhitespace();
+      const Place first_at = here();
+      for (int i = 0; i < 3; ++i) {
+        if (i > 0) skipWhitespace();
+        if (parseNumber(values[i])) {
+          // p is checked before x and y are read, so that the first fault is named.
+          if (i == 0 && !(values[0] >= previous_p && values[0] <= 1.0)) {
+            const std::optional<double> before =
+                keypoints_.empty() ? std::nullopt : std::optional<double>(previous_p);
+            if (auto error = checkKeypointP(values[0], before)) return Fault{first_at, *error};
+          }
+          continue;
+        }
+        next = peek();
+        if (looksNumeric(next)) return badKeypointNumber(next);
+        if (i == 0) return std::nullopt;  // the section ends here
+        const std::size_t numbers = keypoints_.size() * 3 + static_cast<std::size_t>(i);
+        return Fault{first_at, fmt::format("incomplete keypoint: found {} of its 3 numbers (p x y) "
+                                           "before {}; the section holds {} numbers, not a "
+                                           "multiple of 3",
+                                           i, describeFound(next), numbers)};
+      }
+      previous_p = values[0];
+      keypoints_.push_back(Keypoint{values[0], values[1], values[2]});
+    }
+  }
+
+  void accept(Definition definition, const Place& name_at, const Place& code_at) {
+    std::vector<Definition>& definitions = result_.catalogue.definitions;
+    if (!definitions.empty() && definition.code <= definitions.back().code)
+      codes_ascending_ = false;
+    accepted_.push_back({name_at.offset, code_at.offset, name_at.line, code_at.line});
+    // Hashed now, while the name is still in the cache.
+    name_keys_.push_back({std::hash<std::string_view>{}(definition.name),
+                          static_cast<std::uint32_t>(definitions.size())});
+    definitions.push_back(std::move(definition));
+  }
+
+  // Duplicate names are allowed, with a warning on each later one naming the first.
+  void warnDuplicateNames() {
+    const std::vector<Definition>& definitions = result_.catalogue.definitions;
+    std::vector<KeyedIndex>& keys = name_keys_;
+    std::sort(keys.begin(), keys.end());
+    for (std::size_t group = 0; group < keys.size();) {
+      std::size_t group_end = group + 1;
+      while (group_end < keys.size() && keys[group_end].key == keys[group].key) ++group_end;
+      // Within one hash, the first of each name comes first, as the index breaks ties.
+      for (std::size_t i = group + 1; i < group_end; ++i) {
+        const Definition& later = definitions[keys[i].index];
+        for (std::size_t j = group; j < i; ++j) {
+          if (definitions[keys[j].index].name != later.name) continue;
+          const AcceptedDefinition& first = accepted_[keys[j].index];
+          const AcceptedDefinition& again = accepted_[keys[i].index];
+          result_.diagnostics.push_back(
+              diagnosticAt(placeAt(again.name_offset, again.name_line), Severity::kWarning,
+                           fmt::format("bulge name \"{}\" is also used by the bulge at line {}",
+                                       later.name, first.name_line),
+                           later.name, later.code));
+          break;
+        }
+      }
+      group = group_end;
+    }
   }
 
   // DESIGN §2: a later duplicate keeps its place and takes the smallest code
-  // above every code read in the file, so no later definition can clash with it.
+  // above every code read in the file (skipped definitions included), so that
+  // no later definition can clash with it; past 2^31 - 1, the smallest code no
+  // definition of the file names. Only accepted definitions hold a code: a
+  // skipped one is not in the Lister, so a joint naming its code meets the
+  // accepted one.
   void reassignDuplicateCodes() {
-    std::unordered_map<std::int32_t, std::size_t> owner;  // code -> index of the accepted holder
-    owner.reserve(accepted_.size());
-    std::vector<std::size_t> duplicates;
-    for (std::size_t i = 0; i < accepted_.size(); ++i) {
-      const Definition& definition = result_.catalogue.definitions[accepted_[i].index];
-      if (!owner.try_emplace(definition.code, i).second) duplicates.push_back(i);
+    std::vector<Definition>& definitions = result_.catalogue.definitions;
+    if (codes_ascending_) return;  // the common case: no two codes can be equal
+    std::vector<KeyedIndex> keys(definitions.size());
+    for (std::size_t i = 0; i < definitions.size(); ++i) {
+      keys[i] = {static_cast<std::uint64_t>(definitions[i].code), static_cast<std::uint32_t>(i)};
+    }
+    std::sort(keys.begin(), keys.end());
+    std::vector<std::pair<std::size_t, std::size_t>> duplicates;  // (later, first holder)
+    for (std::size_t i = 1, first = 0; i < keys.size(); ++i) {
+      if (keys[i].key != keys[first].key) {
+        first = i;
+      } else {
+        duplicates.emplace_back(keys[i].index, keys[first].index);
+      }
     }
     if (duplicates.empty()) return;
-    std::int64_t next = static_cast<std::int64_t>(*std::max_element(codes_read_.begin(), codes_read_.end())) + 1;
-    std::int64_t lowest_unused = 0;
-    for (std::size_t i : duplicates) {
-      Definition& definition = result_.catalogue.definitions[accepted_[i].index];
-      std::int64_t new_code = 0;
+    // The new codes go out in file order.
+    std::sort(duplicates.begin(), duplicates.end());
+    std::int64_t next = static_cast<std::int64_t>(max_code_read_) + 1;
+    std::vector<std::int32_t> used;  // sorted, built only when the codes above are gone
+    std::size_t used_index = 0;
+    std::int64_t candidate = 0;
+    for (const auto& [i, holder] : duplicates) {
+      Definition& definition = definitions[i];
+      std::optional<std::int64_t> new_code;
       if (next <= kMaxCode) {
         new_code = next++;
       } else {
-        while (lowest_unused <= kMaxCode && owner.count(static_cast<std::int32_t>(lowest_unused))) {
-          ++lowest_unused;
+        if (used.empty()) {
+          used = skipped_codes_;
+          for (const Definition& d : definitions) used.push_back(d.code);
+          std::sort(used.begin(), used.end());
+          used.erase(std::unique(used.begin(), used.end()), used.end());
         }
-        if (lowest_unused > kMaxCode) continue;  // every code is taken: the duplicate stays
-        new_code = lowest_unused;
+        while (used_index < used.size() && used[used_index] < candidate) ++used_index;
+        while (used_index < used.size() && used[used_index] == candidate) {
+          ++candidate;
+          ++used_index;
+        }
+        if (candidate <= kMaxCode) new_code = candidate++;
       }
-      const Definition& holder = result_.catalogue.definitions[accepted_[owner[definition.code]].index];
+      const std::string holder_text =
+          fmt::format("bulge code {} is already used by \"{}\" (line {})", definition.code,
+                      definitions[holder].name, accepted_[holder].name_line);
       result_.diagnostics.push_back(diagnosticAt(
-          accepted_[i].code_token, Severity::kWarning,
-          fmt::format("bulge code {} is already used by \"{}\" (line {}); \"{}\" gets the new code {}",
-                      definition.code, holder.name, accepted_[owner[definition.code]].name_token.line,
-                      definition.name, new_code),
+          placeAt(accepted_[i].code_offset, accepted_[i].code_line), Severity::kWarning,
+          new_code ? fmt::format("{}; \"{}\" gets the new code {}", holder_text, definition.name,
+                                 *new_code)
+                   : fmt::format("{}; no code is left for \"{}\"", holder_text, definition.name),
           definition.name, definition.code));
-      definition.code = static_cast<std::int32_t>(new_code);
-      owner.emplace(definition.code, i);
+      if (new_code) definition.code = static_cast<std::int32_t>(*new_code);
     }
   }
 
   std::string_view text_;
-  Lexer lexer_;
-  Token token_;
+  std::size_t text_start_ = 0;  // after the BOM
+  std::size_t pos_ = 0;
+  std::size_t line_start_ = 0;
+  int line_ = 1;
+
   ReadResult result_;
-  std::vector<std::int32_t> codes_read_;
-  std::vector<AcceptedDefinition> accepted_;
-  std::unordered_map<std::string, int> names_;  // name -> line of its first bulge
+  std::int32_t max_code_read_ = 0;            // of every definition whose code was read
+  std::vector<std::int32_t> skipped_codes_;   // read in definitions that were then skipped
+  std::vector<AcceptedDefinition> accepted_;  // one per definition, in step
+  std::vector<KeyedIndex> name_keys_;         // (hash of the name, index), one per definition
+  bool codes_ascending_ = true;
+  // Reused from one definition to the next, so that each section costs one exact allocation.
+  std::vector<Keypoint> keypoints_;
+  std::vector<Section> sections_;
+  std::vector<int> angles_;
 };
+
+void appendInteger(std::string& out, std::int64_t value) {
+  char buffer[24];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
+  out.append(buffer, result.ptr);
+}
+
+void appendNumber(std::string& out, double value) {
+  // Large enough for the fixed form of the largest double: 309 digits, a sign and the fraction.
+  char buffer[400];
+  const auto fixed =
+      std::to_chars(buffer, buffer + sizeof buffer, value, std::chars_format::fixed, 6);
+  double back = 0;
+  const auto [ptr, ec] = std::from_chars(buffer, fixed.ptr, back);
+  if (fixed.ec == std::errc() && ec == std::errc() && back == value &&
+      std::signbit(back) == std::signbit(value)) {
+    out.append(buffer, fixed.ptr);
+    return;
+  }
+  const auto shortest = std::to_chars(buffer, buffer + sizeof buffer, value);
+  out.append(buffer, shortest.ptr);
+}
 
 void appendDefinition(std::string& out, const Definition& definition) {
   out += "bulge: \"";
   out += definition.name;
   out += "\" code: ";
-  out += std::to_string(definition.code);
+  appendInteger(out, definition.code);
   out += '\n';
   for (std::size_t s = 0; s < definition.sections.size(); ++s) {
     const Section& section = definition.sections[s];
     if (s > 0) out += '\n';
     out += "angle: ";
-    out += std::to_string(section.angle);
+    appendInteger(out, section.angle);
     out += '\n';
     for (const Keypoint& k : section.keypoints) {
-      out += formatNumber(k.p);
+      appendNumber(out, k.p);
       out += ' ';
-      out += formatNumber(k.x);
+      appendNumber(out, k.x);
       out += ' ';
-      out += formatNumber(k.y);
+      appendNumber(out, k.y);
       out += '\n';
     }
   }
@@ -391,19 +633,14 @@ void appendDefinition(std::string& out, const Definition& definition) {
 
 }  // namespace
 
-ReadResult readCatalogue(std::string_view text) { return Reader(text).run(); }
+ReadResult readCatalogue(std::string_view text) {
+  return Reader(text).run();
+}
 
 std::string formatNumber(double value) {
-  // Large enough for %.6f of the largest double (309 digits and the fraction).
-  char buffer[400];
-  const int length = std::snprintf(buffer, sizeof buffer, "%.6f", value);
-  double back = 0;
-  const auto [ptr, ec] = std::from_chars(buffer, buffer + length, back);
-  if (ec == std::errc() && back == value && std::signbit(back) == std::signbit(value)) {
-    return std::string(buffer, static_cast<std::size_t>(length));
-  }
-  const auto shortest = std::to_chars(buffer, buffer + sizeof buffer, value);
-  return std::string(buffer, shortest.ptr);
+  std::string out;
+  appendNumber(out, value);
+  return out;
 }
 
 std::string writeDefinition(const Definition& definition) {
@@ -433,6 +670,9 @@ std::string writeCatalogue(const Catalogue& catalogue) {
     appendDefinition(out, catalogue.definitions[i]);
   }
   flushSkipped(std::numeric_limits<std::size_t>::max());
+  // A skipped text that begins with the bytes of a BOM would lose them as one
+  // on the next read; a BOM in front keeps them.
+  if (out.starts_with(kUtf8Bom)) out.insert(0, kUtf8Bom);
   return out;
 }
 

@@ -1,6 +1,7 @@
 // bulge check FILE [--json]: reads a catalogue and reports every problem.
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "bulgekit/catalogue_json.h"
 #include "command.h"
@@ -18,25 +19,32 @@ int runCheck(const CheckOptions& options) {
   if (!loaded.ok) return kExitUsage;
   printDiagnostics(loaded.display_name, loaded.read.diagnostics);
   if (options.json) {
-    std::cout << "{\"file\":\"" << loaded.display_name << "\",\"definitions\":"
-              << loaded.read.catalogue.definitions.size()
-              << ",\"skipped\":" << loaded.read.catalogue.skipped.size()
-              << ",\"diagnostics\":" << bulgekit::diagnosticsToJson(loaded.read.diagnostics)
-              << "}\n";
+    nlohmann::ordered_json summary = {
+        {"file", loaded.display_name},
+        {"definitions", loaded.read.catalogue.definitions.size()},
+        {"skipped", loaded.read.catalogue.skipped.size()},
+        {"diagnostics",
+         nlohmann::ordered_json::parse(bulgekit::diagnosticsToJson(loaded.read.diagnostics))}};
+    // A path is whatever bytes the user typed; replace what is not UTF-8 rather than throw.
+    std::cout << summary.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace)
+              << '\n';
   }
   return exitCodeFor(loaded.read);
 }
 
 void setupCheck(CLI::App& app) {
   auto options = std::make_shared<CheckOptions>();
-  CLI::App* command = app.add_subcommand("check", "Check a bulge_types file and report every problem");
+  CLI::App* command =
+      app.add_subcommand("check", "Check a bulge_types file and report every problem");
   command->footer(
       "Each problem is printed on stderr as FILE:LINE:COL: error: MESSAGE.\n"
       "Exit 0: all definitions valid; 1: a definition was skipped or an error found;\n"
       "2: usage or I/O error.\n\n"
       "Example:\n  bulge check misc_data/bulge_types\n  cat bulge_types | bulge check - --json");
   command->add_option("FILE", options->file, "The bulge_types file, or - for stdin")->required();
-  command->add_flag("--json", options->json, "Also print the diagnostics as JSON on stdout");
+  command->add_flag("--json", options->json,
+                    "Also print {\"file\",\"definitions\",\"skipped\",\"diagnostics\"} as JSON on "
+                    "stdout");
   command->callback([options] { exitCode() = runCheck(*options); });
 }
 

@@ -22,7 +22,12 @@ int runFmt(const FmtOptions& options) {
   printDiagnostics(loaded.display_name, loaded.read.diagnostics);
   const std::string canonical = bulgekit::writeCatalogue(loaded.read.catalogue);
   if (options.check) {
-    if (canonical != loaded.text || !loaded.read.catalogue.skipped.empty()) {
+    if (const std::size_t skipped = loaded.read.catalogue.skipped.size(); skipped > 0) {
+      printError(fmt::format("{} is not in canonical form: {} definition{} could not be read",
+                             loaded.display_name, skipped, skipped == 1 ? "" : "s"));
+      return kExitFaulty;
+    }
+    if (canonical != loaded.text) {
       printError(loaded.display_name + " is not in canonical form (bulge fmt -i rewrites it)");
       return kExitFaulty;
     }
@@ -37,21 +42,27 @@ int runFmt(const FmtOptions& options) {
     return kExitUsage;
   }
   if (!loaded.read.catalogue.skipped.empty()) {
+    // Rewriting would keep them verbatim, but a file that still does not read
+    // is not what -i promises; the user fixes them first.
+    const std::size_t count = loaded.read.catalogue.skipped.size();
     std::string names;
     for (const bulgekit::SkippedText& s : loaded.read.catalogue.skipped) {
-      names += fmt::format("\n  line {}: {}{}", s.reason.line,
-                           s.reason.bulge ? "\"" + *s.reason.bulge + "\"" : std::string("(no name)"),
-                           s.reason.code ? fmt::format(" code {}", *s.reason.code) : std::string());
+      std::string what =
+          s.reason.bulge ? "\"" + *s.reason.bulge + "\"" : "a definition whose name was not read";
+      if (s.reason.code) what += fmt::format(" (code {})", *s.reason.code);
+      names += fmt::format("\n  {}:{}:{}: {}: {}", loaded.display_name, s.reason.line,
+                           s.reason.column, what, s.reason.message);
     }
-    printError(fmt::format("not rewriting {}: {} definition{} could not be read and would not be "
-                           "canonical; fix {} first:{}",
-                           loaded.display_name, loaded.read.catalogue.skipped.size(),
-                           loaded.read.catalogue.skipped.size() == 1 ? "" : "s",
-                           loaded.read.catalogue.skipped.size() == 1 ? "it" : "them", names));
+    printError(
+        fmt::format("not rewriting {}: {} definition{} could not be read, and -i does not "
+                    "drop {}; fix {} first:{}",
+                    loaded.display_name, count, count == 1 ? "" : "s", count == 1 ? "it" : "them",
+                    count == 1 ? "it" : "them", names));
     return kExitFaulty;
   }
   if (canonical == loaded.text) return kExitOk;
-  if (std::string error = bulgekit::writeFileAtomically(options.file, canonical, options.file + ".bak");
+  if (std::string error =
+          bulgekit::writeFileAtomically(options.file, canonical, options.file + ".bak");
       !error.empty()) {
     printError(error);
     return kExitUsage;
@@ -65,11 +76,14 @@ void setupFmt(CLI::App& app) {
   command->footer(
       "Canonical form: one definition after another with a blank line between, numbers\n"
       "as %.6f when that reads back exactly. -i keeps the previous file as FILE.bak and\n"
-      "refuses when a definition could not be read, naming it.\n\n"
+      "refuses when a definition could not be read, naming it; a file already canonical\n"
+      "is left as it is. --check exits 1 when the file is not canonical.\n\n"
       "Example:\n  bulge fmt misc_data/bulge_types --check\n  bulge fmt misc_data/bulge_types -i");
   command->add_option("FILE", options->file, "The bulge_types file, or - for stdin")->required();
-  command->add_flag("-i,--in-place", options->in_place, "Rewrite the file in place");
-  command->add_flag("--check", options->check, "Exit 1 when the file is not canonical");
+  CLI::Option* in_place =
+      command->add_flag("-i,--in-place", options->in_place, "Rewrite the file in place");
+  command->add_flag("--check", options->check, "Exit 1 when the file is not canonical")
+      ->excludes(in_place);
   command->callback([options] { exitCode() = runFmt(*options); });
 }
 

@@ -18,7 +18,8 @@ int runShow(const ShowOptions& options) {
   LoadedCatalogue loaded = loadCatalogueFile(options.file);
   if (!loaded.ok) return kExitUsage;
   printDiagnostics(loaded.display_name, loaded.read.diagnostics);
-  const bulgekit::Definition* definition = bulgekit::findDefinition(loaded.read.catalogue, options.key);
+  const bulgekit::Definition* definition =
+      bulgekit::findDefinition(loaded.read.catalogue, options.key);
   if (!definition) {
     printError("no bulge with the code or name '" + options.key + "' in " + loaded.display_name);
     return kExitFaulty;
@@ -28,15 +29,19 @@ int runShow(const ShowOptions& options) {
   } else {
     std::cout << bulgekit::writeDefinition(*definition);
   }
-  return kExitOk;
+  // Shown, but the file is faulty all the same: the same answer as check and list.
+  return exitCodeFor(loaded.read);
 }
 
 void setupShow(CLI::App& app) {
   auto options = std::make_shared<ShowOptions>();
   CLI::App* command = app.add_subcommand("show", "Print one bulge definition in canonical form");
   command->footer(
-      "The definition is found by its code, or else by its name.\n\n"
-      "Example:\n  bulge show misc_data/bulge_types 5\n  bulge show misc_data/bulge_types Biceps --json");
+      "The definition is found by its code, or else by its name (the first of that name).\n"
+      "Exit 0: shown, and the file has no error; 1: not found, or a definition of the\n"
+      "file was skipped; 2: usage or I/O error.\n\n"
+      "Example:\n  bulge show misc_data/bulge_types 5\n  bulge show misc_data/bulge_types Biceps "
+      "--json");
   command->add_option("FILE", options->file, "The bulge_types file, or - for stdin")->required();
   command->add_option("KEY", options->key, "The definition's code or name")->required();
   command->add_flag("--json", options->json, "Print the definition as JSON");

@@ -1,0 +1,338 @@
+// The deformer's figures of DESIGN §6, as ratios within one run:
+//
+//   BM_FrameNoBulge/threads:N      one frame, 1M vertices, 4 influences, 64 joints, no bulge
+//   BM_FrameBulge16/threads:N      the same mesh and pose with 16 bulged joints
+//   BM_FrameBound/threads:N        the no-bulge frame's bytes (positions, joint indices,
+//                                  weights in; positions out) moved with trivial arithmetic
+//   BM_FrameBoundBulge16/threads:N the same plus the 16 bulge fields' bytes in
+//   BM_Bind/threads:N              binding 1M vertices, one bulged joint
+//
+// Targets: NoBulge/1 >= 0.5 x Bound/1 in speed; Bulge16 <= 1.25 x NoBulge in
+// time; NoBulge/2 >= 0.65 x Bound/2 in speed; Bind < 50 ms. Frames are
+// positions only (normals off), matching the bound's bytes; every figure is
+// wall-clock time, since the pool's workers are not the benchmark's thread.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <numbers>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "bulgekit/deformer.h"
+#include "bulgekit/thread_pool.h"
+
+namespace {
+
+using namespace bulgekit;
+
+constexpr std::size_t kVertices = std::size_t{1} << 20;
+constexpr int kJoints = 64;
+constexpr int kSegments = 64;  // vertices per ring
+constexpr float kRadius = 0.3f;
+
+ThreadPool& pool(std::int64_t threads) {
+  static ThreadPool one(1);
+  static ThreadPool two(2);
+  return threads >= 2 ? two : one;
+}
+
+Definition generic() {
+  return {"Generic",
+          5,
+          {Section{0, {{0, 0, 0.008335}, {0.5, 0.5, 0.25}, {1, 1, 0}}},
+           Section{180, {{0, 0, 0}, {1, 1, 0}}}}};
+}
+
+Catalogue catalogue() {
+  Catalogue c;
+  c.definitions.push_back(generic());
+  return c;
+}
+
+// A chain of joints one unit apart along +Y, local axes the world's.
+Skeleton chainSkeleton(int joints) {
+  Skeleton skeleton;
+  for (int j = 0; j < joints; ++j) {
+    RigJoint joint;
+    joint.name = "joint" + std::to_string(j);
+    joint.parent = j - 1;
+    if (j + 1 < joints) joint.children = {j + 1};
+    joint.inverse_bind = kIdentity;
+    joint.inverse_bind[13] = -static_cast<double>(j);
+    skeleton.joints.push_back(joint);
+  }
+  return skeleton;
+}
+
+// A tube of `vertices` vertices in rings along the chain (ring by ring, as a
+// modeller would build it), with indexed triangles and radial normals. Vertex
+// weights: `weigh(y, joints, weights)` fills 4 slots.
+template <class Weigh>
+SkinnedMesh tube(std::size_t vertices, double height, Weigh weigh) {
+  SkinnedMesh mesh;
+  const std::size_t rings = vertices / kSegments;
+  mesh.positions.reserve(3 * vertices);
+  mesh.normals.reserve(3 * vertices);
+  mesh.joints.reserve(4 * vertices);
+  mesh.weights.reserve(4 * vertices);
+  for (std::size_t r = 0; r < rings; ++r) {
+    const double y = height * (static_cast<double>(r) + 0.5) / static_cast<double>(rings);
+    std::uint16_t joints[4];
+    float weights[4];
+    weigh(y, joints, weights);
+    for (int s = 0; s < kSegments; ++s) {
+      const double angle = 2 * std::numbers::pi * s / kSegments;
+      const auto c = static_cast<float>(std::cos(angle));
+      const auto n = static_cast<float>(std::sin(angle));
+      mesh.positions.insert(mesh.positions.end(), {kRadius * n, static_cast<float>(y), kRadius * c});
+      mesh.normals.insert(mesh.normals.end(), {n, 0.0f, c});
+      mesh.joints.insert(mesh.joints.end(), joints, joints + 4);
+      mesh.weights.insert(mesh.weights.end(), weights, weights + 4);
+    }
+  }
+  for (std::uint32_t r = 0; r + 1 < rings; ++r) {
+    for (std::uint32_t s = 0; s < kSegments; ++s) {
+      const std::uint32_t a = r * kSegments + s;
+      const std::uint32_t b = r * kSegments + (s + 1) % kSegments;
+      mesh.indices.insert(mesh.indices.end(), {a, b, a + kSegments, b, b + kSegments, a + kSegments});
+    }
+  }
+  return mesh;
+}
+
+// The frame mesh: every vertex has four non-zero weights, on the joints
+// before, at, after and two after the bone it sits on.
+SkinnedMesh frameMesh() {
+  return tube(kVertices, kJoints, [](double y, std::uint16_t* joints, float* weights) {
+    const int k = std::min(kJoints - 1, static_cast<int>(y));
+    const double f = y - k;
+    const double raw[4] = {0.15 * (1 - f) + 0.02, 0.6 * (1 - f) + 0.2, 0.6 * f + 0.2,
+                           0.15 * f + 0.02};
+    const double total = raw[0] + raw[1] + raw[2] + raw[3];
+    for (int s = 0; s < 4; ++s) {
+      joints[s] = static_cast<std::uint16_t>(std::clamp(k - 1 + s, 0, kJoints - 1));
+      weights[s] = static_cast<float>(raw[s] / total);
+    }
+  });
+}
+
+// A pose that bends every joint a little about Z, accumulating down the
+// chain as an animation would: joint j's global rotation is R_j and its
+// position P_j = P_{j-1} + R_{j-1} · (0, 1, 0); its skinning matrix is the
+// global transform times the inverse bind (a translation by -j along Y).
+Pose framePose() {
+  Pose pose;
+  double angle = 0;
+  double x = 0;
+  double y = 0;
+  for (int j = 0; j < kJoints; ++j) {
+    const double c = std::cos(angle);
+    const double s = std::sin(angle);
+    const double jy = static_cast<double>(j);
+    pose.skinning.push_back({c, s, 0, 0, -s, c, 0, 0, 0, 0, 1, 0, x + s * jy, y - c * jy, 0, 1});
+    x -= s;
+    y += c;
+    angle += 0.05 * std::sin(j * 0.7);
+  }
+  return pose;
+}
+
+struct FrameRig {
+  BoundMesh plain;
+  BoundMesh bulged;
+  Pose pose;
+  std::vector<float> amounts;
+  std::vector<float> positions;
+};
+
+FrameRig& frameRig() {
+  static FrameRig* rig = [] {
+    auto* r = new FrameRig;
+    const SkinnedMesh mesh = frameMesh();
+    Skeleton skeleton = chainSkeleton(kJoints);
+    BindOptions options;
+    options.pool = &pool(2);
+    options.dense_fields = false;
+    r->plain = bindMesh(skeleton, mesh, catalogue(), options).bound;
+    // Every fourth joint bulged: 2, 6, ..., 62 (16 joints, each with a child).
+    for (int j = 2; j < kJoints; j += 4) {
+      BulgeAttributes bulge;
+      bulge.code = 5;
+      skeleton.joints[static_cast<std::size_t>(j)].bulge = bulge;
+    }
+    r->bulged = bindMesh(skeleton, mesh, catalogue(), options).bound;
+    r->pose = framePose();
+    r->amounts.assign(r->bulged.fields.size(), 0.7f);
+    r->positions.resize(3 * kVertices);
+    return r;
+  }();
+  return *rig;
+}
+
+std::int64_t frameBytes(const detail::FrameLayout& layout, bool fields) {
+  const auto n = static_cast<std::int64_t>(layout.vertex_count);
+  std::int64_t bytes = n * (3 * 4 + 4 * 2 + 4 * 4 + 3 * 4);
+  if (fields) bytes += static_cast<std::int64_t>(layout.field_floats) * 4;
+  return bytes;
+}
+
+void runFrame(benchmark::State& state, const BoundMesh& bound, std::span<const float> amounts) {
+  FrameRig& rig = frameRig();
+  ThreadPool& threads = pool(state.range(0));
+  FrameScratch scratch;
+  for (auto _ : state) {
+    const bool ok = deformFrame(bound, rig.pose, amounts, rig.positions, {}, threads, scratch);
+    benchmark::DoNotOptimize(ok);
+    benchmark::ClobberMemory();
+  }
+  state.SetBytesProcessed(state.iterations() *
+                          frameBytes(detail::frameLayout(bound), !amounts.empty()));
+}
+
+void BM_FrameNoBulge(benchmark::State& state) {
+  runFrame(state, frameRig().plain, {});
+}
+
+void BM_FrameBulge16(benchmark::State& state) {
+  FrameRig& rig = frameRig();
+  if (rig.bulged.fields.size() != 16) {
+    state.SkipWithError("the rig did not bind 16 bulged joints");
+    return;
+  }
+  runFrame(state, rig.bulged, rig.amounts);
+  // Field bytes read per vertex (12 per full field, 8 per compact one).
+  state.counters["field_bytes_per_vertex"] =
+      4.0 * static_cast<double>(detail::frameLayout(rig.bulged).field_floats) / kVertices;
+}
+
+// The bound: the same pieces, reading every byte the frame reads and writing
+// what it writes, with an add where the frame has its arithmetic. Joint
+// indices and weights are summed as integers so that the compiler vectorises
+// the loop without reassociating floats.
+__attribute__((target_clones("avx512f", "avx2", "default"))) void boundPieces(
+    const detail::FrameLayout& layout, const float* amounts, std::size_t first, std::size_t last,
+    float* out) {
+  for (std::size_t p = first; p < last; ++p) {
+    const detail::Piece& piece = layout.pieces[p];
+    const std::size_t begin = piece.begin;
+    const std::size_t count = piece.end - piece.begin;
+    const std::uint16_t* joints = layout.joints + 4 * begin;
+    std::uint32_t sum = 0;
+    const float* weights = layout.weights + 4 * begin;
+    for (std::size_t i = 0; i < 4 * count; ++i) {
+      sum += joints[i] + (std::bit_cast<std::uint32_t>(weights[i]) >> 16);
+    }
+    const float bias = static_cast<float>(sum & 1) * 1e-30f;
+    const float* positions = layout.positions + 3 * begin;
+    float* o = out + 3 * std::size_t{piece.out_begin};
+    const detail::FieldRef* refs = layout.field_refs.data() + piece.refs_begin;
+    // One pass over the piece, as the frame makes, for the usual one field.
+    // A compact field (2 floats a vertex) is summed like the weights.
+    float field_bias = 0;
+    for (std::uint32_t r = 0; r < piece.refs_count; ++r) {
+      if (!refs[r].compact) continue;
+      std::uint32_t bits = 0;
+      for (std::size_t i = 0; i < 2 * count; ++i) {
+        bits += std::bit_cast<std::uint32_t>(refs[r].positions[i]) >> 16;
+      }
+      field_bias += static_cast<float>(bits & 1) * 1e-30f;
+    }
+    const detail::FieldRef* full = nullptr;
+    std::uint32_t full_count = 0;
+    for (std::uint32_t r = 0; r < piece.refs_count; ++r) {
+      if (refs[r].compact) continue;
+      if (full == nullptr) full = &refs[r];
+      ++full_count;
+    }
+    if (full_count == 0) {
+      for (std::size_t i = 0; i < 3 * count; ++i) o[i] = positions[i] + bias + field_bias;
+    } else if (full_count == 1) {
+      const float a = amounts[full->field];
+      const float* field = full->positions;
+      for (std::size_t i = 0; i < 3 * count; ++i) {
+        o[i] = positions[i] + bias + field_bias + a * field[i];
+      }
+    } else {
+      for (std::size_t i = 0; i < 3 * count; ++i) o[i] = positions[i] + bias + field_bias;
+      for (std::uint32_t r = 0; r < piece.refs_count; ++r) {
+        if (refs[r].compact) continue;
+        const float a = amounts[refs[r].field];
+        const float* field = refs[r].positions;
+        for (std::size_t i = 0; i < 3 * count; ++i) o[i] += a * field[i];
+      }
+    }
+  }
+}
+
+void runBound(benchmark::State& state, const BoundMesh& bound, std::span<const float> amounts) {
+  FrameRig& rig = frameRig();
+  ThreadPool& threads = pool(state.range(0));
+  const detail::FrameLayout layout = detail::frameLayout(bound);
+  const std::size_t grain = std::max<std::size_t>(1, layout.pieces.size() * 16384 / kVertices);
+  float* out = rig.positions.data();
+  for (auto _ : state) {
+    threads.parallelFor(layout.pieces.size(), grain, [&](std::size_t first, std::size_t last) {
+      boundPieces(layout, amounts.data(), first, last, out);
+    });
+    benchmark::ClobberMemory();
+  }
+  state.SetBytesProcessed(state.iterations() * frameBytes(layout, !amounts.empty()));
+}
+
+void BM_FrameBound(benchmark::State& state) { runBound(state, frameRig().plain, {}); }
+
+void BM_FrameBoundBulge16(benchmark::State& state) {
+  FrameRig& rig = frameRig();
+  runBound(state, rig.bulged, rig.amounts);
+}
+
+// Binding, worst case: every one of the 1M vertices weighs on the bulged
+// joint, whose definition has two sections (so θ is computed for each), and
+// the mesh has 2M indexed triangles (so every normal delta is computed).
+// Dense morph-target fields are produced, as for a bake.
+void BM_Bind(benchmark::State& state) {
+  static const SkinnedMesh mesh =
+      tube(kVertices, 1.0, [](double y, std::uint16_t* joints, float* weights) {
+        const auto f = static_cast<float>(y);
+        const std::uint16_t j[4] = {0, 1, 2, 0};
+        const float w[4] = {0.6f + 0.3f * (1 - f), 0.3f * f, 0.1f, 0.0f};
+        std::memcpy(joints, j, sizeof j);
+        std::memcpy(weights, w, sizeof w);
+      });
+  static const Skeleton skeleton = [] {
+    Skeleton s = chainSkeleton(3);
+    BulgeAttributes bulge;
+    bulge.code = 5;
+    s.joints[0].bulge = bulge;
+    return s;
+  }();
+  static const Catalogue definitions = catalogue();
+  BindOptions options;
+  options.pool = &pool(state.range(0));
+  for (auto _ : state) {
+    BindResult result = bindMesh(skeleton, mesh, definitions, options);
+    if (result.bound.fields.size() != 1 || result.bound.fields[0].vertex_count != kVertices) {
+      state.SkipWithError("binding did not cover every vertex");
+      return;
+    }
+    benchmark::DoNotOptimize(result);
+  }
+}
+
+void threadArgs(benchmark::internal::Benchmark* b) {
+  b->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+}
+
+BENCHMARK(BM_FrameBound)->Apply(threadArgs);
+BENCHMARK(BM_FrameNoBulge)->Apply(threadArgs);
+BENCHMARK(BM_FrameBoundBulge16)->Apply(threadArgs);
+BENCHMARK(BM_FrameBulge16)->Apply(threadArgs);
+BENCHMARK(BM_Bind)->Apply(threadArgs);
+
+}  // namespace

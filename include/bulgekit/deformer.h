@@ -1,0 +1,260 @@
+// bulgekit/deformer.h: muscle bulges on a skinned mesh (DESIGN.md §5 and §6).
+//
+// Three steps, in the manner of ozz-animation's offline builders and runtime
+// jobs:
+//
+//   1. bindMesh, once per mesh and catalogue: finds each bulged joint's bone,
+//      evaluates its bulge at every vertex it weighs on, and keeps the result as
+//      one vector field per bulged joint (the displacement at amount A = 1).
+//   2. computeAmounts, once per pose: each bulged joint's bend and amount A.
+//   3. deformFrame, once per frame: linear blend skinning of v + Σ A·field.
+//      It allocates nothing, calls no libm function per vertex, runs on a
+//      persistent ThreadPool and picks SIMD code for the CPU at run time.
+//
+// The fields are also what a bake writes as glTF morph targets (positions and
+// normals), with A as the animated morph weights: see BulgeField.
+// The math as implemented and the data layout are in docs/deformer.md.
+//
+// Nothing here throws, reads files or knows glTF.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "bulgekit/catalogue.h"
+#include "bulgekit/diagnostic.h"
+#include "bulgekit/rig.h"
+#include "bulgekit/thread_pool.h"
+
+namespace bulgekit {
+
+using Vec3 = std::array<double, 3>;
+
+// One bulged joint, bound: its bone in the bind pose, how its amount is
+// driven, and its displacement field at A = 1 (before bulge_factor and the
+// bend are applied). Fields are in mesh units, in bind space.
+struct BulgeField {
+  int joint = -1;          // index into Skeleton::joints of the bulged joint J
+  int child = -1;          // its first child C: the bone runs from J (p = 0) to C (p = 1)
+  int driver = -1;         // the joint whose bend drives the bulge
+  int driver_parent = -1;  // the driver's parent joint, or -1
+  bool driver_has_child = false;
+  Vec3 driver_axis{};      // unit bind-space axis of the driver's bone, when it has a child
+  std::int32_t code = 0;   // the definition's code
+  double factor = 1.0;     // bulge_factor
+  double angle = 90.0;     // bulge_angle, degrees; 0 = always full
+  bool mirror = false;     // bulge_mirror
+  double length = 0;       // L, the bone's length
+  Vec3 origin{};           // J's position
+  Vec3 axis{};             // a, unit, from J toward C
+  Vec3 reference{};        // n, unit, perpendicular to a: where θ = 0
+  Vec3 binormal{};         // b = a × n: where θ = 90
+  std::size_t vertex_count = 0;  // vertices with a non-zero position delta
+  float max_delta = 0;     // the largest |position delta|
+  // Dense, in the mesh's original vertex order, 3 floats per vertex; empty
+  // when BindOptions::dense_fields is off. The normal deltas are the change of
+  // the area-weighted vertex normals when the whole field is applied (see
+  // docs/deformer.md); they are added to the mesh's normals. Editing these
+  // vectors does not change what deformFrame computes.
+  std::vector<float> position_deltas;
+  std::vector<float> normal_deltas;
+};
+
+namespace detail {
+struct BoundData;
+}
+
+// A mesh ready to be deformed. Move-only. Each frame reads it only; the one
+// piece of state it holds for frames is a scratch buffer (see deformFrame).
+struct BoundMesh {
+  std::size_t vertex_count = 0;
+  std::size_t joint_count = 0;  // a Pose must hold at least this many matrices
+  int influences = 4;
+  // One per bulged joint that could be bound, in skeleton order. A deformFrame
+  // amount is given per entry, in this order. `factor`, `angle`, `driver*`
+  // may be changed after binding: computeAmounts reads them.
+  std::vector<BulgeField> fields;
+  std::unique_ptr<detail::BoundData> data;  // the frame's own layout; null when binding failed
+
+  BoundMesh();
+  ~BoundMesh();
+  BoundMesh(BoundMesh&&) noexcept;
+  BoundMesh& operator=(BoundMesh&&) noexcept;
+
+  // True when the mesh was bound and can be deformed.
+  [[nodiscard]] bool valid() const { return data != nullptr; }
+};
+
+struct BindOptions {
+  ThreadPool* pool = nullptr;  // threads for the per-vertex work; nullptr = the caller alone
+  bool dense_fields = true;    // fill BulgeField::position_deltas and normal_deltas
+};
+
+struct BindResult {
+  BoundMesh bound;
+  std::vector<Diagnostic> diagnostics;  // line 0: they are not about a place in a text
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
+};
+
+// Binds `mesh` to `skeleton`, evaluating the bulge of every joint that has
+// bulge attributes with the definitions of `catalogue`.
+//
+// A joint whose bulge cannot be bound is an error diagnostic naming the joint
+// (and the code where it matters), and the joint is left out of `fields`; the
+// other joints are bound all the same. The faults: a bulged joint with no child
+// joint, a code the catalogue lacks, a driver name that is not a joint of the
+// skeleton, a bone of zero length, a joint whose inverse bind matrix is singular.
+// A mesh that is not well formed (array sizes that disagree, influences other
+// than 4 or 8, a joint or triangle index out of range) is an error and gives
+// an invalid BoundMesh. The mesh's normals are the base the normal deltas are
+// added to; when it has none, area-weighted vertex normals are computed.
+[[nodiscard]] BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh,
+                                  const Catalogue& catalogue, const BindOptions& options = {});
+
+// The bend of one bulged joint and the amount it gives.
+struct BulgeAmount {
+  double bend = 0;    // φ, degrees, in [0, 180]
+  double amount = 0;  // A
+  bool operator==(const BulgeAmount&) const = default;
+};
+
+// A = factor · clamp(φ / angle, 0, 1), and A = factor when angle is 0.
+[[nodiscard]] double bulgeAmount(double bend_degrees, double factor, double angle_degrees);
+
+// φ for `field` at `pose`: the angle through which the driver's rotation
+// relative to its parent (Q, the linear part of inverse(S_parent) · S_driver,
+// S the skinning matrices, S_parent = identity without a parent) swings the
+// driver's bone axis; where the driver has no child, the whole angle of Q
+// made orthonormal. 0 in the bind pose. `pose` must hold the driver's matrix
+// (and its parent's); otherwise the result is 0.
+[[nodiscard]] double bendAngle(const BulgeField& field, const Pose& pose);
+
+// The bend and amount of every field, in the order of bound.fields. Allocates
+// the result; see the span overload for a frame loop.
+[[nodiscard]] std::vector<BulgeAmount> computeAmounts(const BoundMesh& bound, const Pose& pose);
+
+// Writes A of every field into `amounts` (one per field, in order) without
+// allocating. Returns false, writing nothing, when `amounts` has the wrong size.
+[[nodiscard]] bool computeAmounts(const BoundMesh& bound, const Pose& pose,
+                                  std::span<float> amounts);
+
+// Per-frame scratch (the pose's matrices in the kernels' format). Sized on
+// first use, then reused: keep one per thread that calls deformFrame.
+class FrameScratch {
+ public:
+  FrameScratch();
+  ~FrameScratch();
+  FrameScratch(FrameScratch&&) noexcept;
+  FrameScratch& operator=(FrameScratch&&) noexcept;
+
+  // The palette for `joints` joints: 16 floats each, 64-byte aligned.
+  [[nodiscard]] float* palette(std::size_t joints);
+
+ private:
+  std::vector<float> storage_;
+};
+
+// Deforms one frame: for every vertex, linear blend skinning of
+// v + Σ amounts[f] · field_f(v), written to `positions_out` (3 floats per
+// vertex, the mesh's original vertex order). When `normals_out` is not empty,
+// also the normals: the linear part of the blended matrix applied to
+// n + Σ amounts[f] · normal_field_f(v), renormalised (a zero normal stays zero).
+//
+// Requires pose.skinning.size() >= bound.joint_count, amounts.size() ==
+// bound.fields.size(), positions_out.size() == 3 · vertex_count and
+// normals_out empty or of the same size; otherwise returns false and writes
+// nothing. Allocates nothing once `scratch` has been used with this mesh;
+// threads: all of `pool`'s.
+[[nodiscard]] bool deformFrame(const BoundMesh& bound, const Pose& pose,
+                               std::span<const float> amounts, std::span<float> positions_out,
+                               std::span<float> normals_out, ThreadPool& pool,
+                               FrameScratch& scratch);
+
+// The same with the scratch held by `bound` itself: one frame at a time per
+// BoundMesh (use the overload above to deform one mesh from several threads).
+[[nodiscard]] bool deformFrame(const BoundMesh& bound, const Pose& pose,
+                               std::span<const float> amounts, std::span<float> positions_out,
+                               std::span<float> normals_out, ThreadPool& pool);
+
+// Implementation details exposed for tests and benchmarks; not a stable API.
+namespace detail {
+
+enum class Kernel { kAuto, kScalar, kAvx2, kAvx512 };
+
+// Whether this CPU (and build) can run `kernel`; kAuto and kScalar always can.
+[[nodiscard]] bool kernelAvailable(Kernel kernel);
+// What kAuto runs on this CPU.
+[[nodiscard]] Kernel autoKernel();
+
+// deformFrame with a chosen kernel; false also when it is not available.
+[[nodiscard]] bool deformFrameWith(Kernel kernel, const BoundMesh& bound, const Pose& pose,
+                                   std::span<const float> amounts, std::span<float> positions_out,
+                                   std::span<float> normals_out, ThreadPool& pool,
+                                   FrameScratch& scratch);
+
+// A plain double-precision version of deformFrame, one vertex at a time on the
+// calling thread, written straight from the definition: the yardstick for the
+// kernels. Same contract as deformFrame.
+[[nodiscard]] bool deformFrameReference(const BoundMesh& bound, const Pose& pose,
+                                        std::span<const float> amounts,
+                                        std::span<float> positions_out,
+                                        std::span<float> normals_out);
+
+// A stretch of internal vertex order [begin, end) that maps to consecutive
+// original vertices from out_begin, and over which the same fields are
+// non-zero: field_refs[refs_begin, refs_begin + refs_count).
+struct Piece {
+  std::uint32_t begin = 0;
+  std::uint32_t end = 0;
+  std::uint32_t out_begin = 0;
+  std::uint32_t refs_begin = 0;
+  std::uint32_t refs_count = 0;
+};
+
+// One field over one piece. A full field stores its delta for the piece's
+// vertex v as the 3 floats at positions + 3 · (v − piece.begin). A compact
+// one stores 2 floats there (at 2 · (v − piece.begin)), β and γ, the delta
+// being β · (v − origin) + γ · axis with v the rest position. Normal deltas
+// are always 3 floats per vertex.
+struct FieldRef {
+  std::uint32_t field = 0;
+  std::uint32_t compact = 0;  // 1: 2 floats per vertex (β, γ)
+  const float* positions = nullptr;
+  const float* normals = nullptr;
+  float origin[3] = {};  // J, for compact fields
+  float axis[3] = {};    // a, for compact fields
+};
+
+// The arrays a frame reads, in internal (bone-sorted) vertex order. The float
+// arrays (the fields' too) are padded with 4 floats, so that a 16-byte load at
+// the last vertex stays inside them.
+struct FrameLayout {
+  std::size_t vertex_count = 0;
+  std::size_t joint_count = 0;
+  int influences = 4;
+  const float* positions = nullptr;       // 3 per vertex
+  const float* normals = nullptr;         // 3 per vertex
+  const std::uint16_t* joints = nullptr;  // `influences` per vertex
+  const float* weights = nullptr;         // `influences` per vertex
+  std::size_t field_floats = 0;           // floats stored for all fields' position deltas
+  std::span<const Piece> pieces;          // cover [0, vertex_count) in order
+  std::span<const FieldRef> field_refs;
+};
+
+// The layout of a valid bound mesh (empty spans for an invalid one).
+[[nodiscard]] FrameLayout frameLayout(const BoundMesh& bound);
+
+// Runs `kernel` (not kAuto; it must be available) over pieces [first, last)
+// of `layout`. `palette` holds 16 floats per joint: the skinning matrix,
+// column-major, its bottom row zero. `normals_out` may be null.
+void runKernel(Kernel kernel, const FrameLayout& layout, const float* palette,
+               const float* amounts, std::size_t first, std::size_t last, float* positions_out,
+               float* normals_out);
+
+}  // namespace detail
+
+}  // namespace bulgekit

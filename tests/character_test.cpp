@@ -1,0 +1,251 @@
+// The glue between scenes and the deformer: deform, bake, and the agreement of
+// the two, on the built-in arm and on a real character.
+#include "bulgekit/character.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+
+#include "bulgekit/format.h"
+#include "bulgekit/scene.h"
+#include "test_support.h"
+
+namespace bulgekit {
+namespace {
+
+using bulgekit::testing::makeScratchDir;
+using bulgekit::testing::runCommand;
+
+Catalogue defaultCatalogue() {
+  ReadResult read = readCatalogue(defaultCatalogueText());
+  EXPECT_TRUE(read.ok());
+  return read.catalogue;
+}
+
+SceneDocument bulgedArm(std::int32_t code = 2) {
+  SceneDocument scene = makeDemoArmScene();
+  BulgeAttributes attributes;
+  attributes.code = code;
+  attributes.angle = 90;
+  EXPECT_FALSE(assignBulge(scene, "shoulder", attributes).has_value());
+  return scene;
+}
+
+// Linear blend skinning written out plainly, in double precision, from the
+// glTF side of things: what a viewer does with a baked file.
+std::vector<double> viewerPositions(const SceneDocument& baked, std::size_t primitive, int animation,
+                                    double time) {
+  const SkinnedPrimitive& source = skinnedPrimitives(baked)[primitive];
+  const std::vector<MorphTarget> targets = readMorphTargets(baked, primitive);
+  const std::vector<double> weights = morphWeightsAt(baked, source.node, animation, time);
+  const Pose pose = poseAt(baked, primitive, animation, time);
+  const SkinnedMesh& mesh = source.geometry;
+  std::vector<double> out(mesh.positions.size());
+  for (std::size_t v = 0; v < mesh.vertexCount(); ++v) {
+    double p[3] = {mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]};
+    for (std::size_t t = 0; t < targets.size() && t < weights.size(); ++t) {
+      for (int c = 0; c < 3; ++c) p[c] += weights[t] * targets[t].position_deltas[3 * v + c];
+    }
+    for (int i = 0; i < mesh.influences; ++i) {
+      const double w = mesh.weights[v * mesh.influences + i];
+      const Mat4& m = pose.skinning[mesh.joints[v * mesh.influences + i]];
+      for (int r = 0; r < 3; ++r) {
+        out[3 * v + r] += w * (m[r] * p[0] + m[4 + r] * p[1] + m[8 + r] * p[2] + m[12 + r]);
+      }
+    }
+  }
+  return out;
+}
+
+TEST(Character, SceneWithoutSkinnedMeshIsAnError) {
+  SceneDocument empty;
+  CharacterBind bind = bindCharacter(empty, defaultCatalogue());
+  ASSERT_FALSE(bind.ok());
+  EXPECT_NE(bind.diagnostics.front().message.find("no skinned triangle mesh"), std::string::npos);
+}
+
+TEST(Character, MissingCodeNamesJointAndCode) {
+  SceneDocument scene = bulgedArm(4242);
+  CharacterBind bind = bindCharacter(scene, defaultCatalogue());
+  ASSERT_FALSE(bind.ok());
+  const std::string& message = bind.diagnostics.front().message;
+  EXPECT_NE(message.find("shoulder"), std::string::npos) << message;
+  EXPECT_NE(message.find("4242"), std::string::npos) << message;
+}
+
+TEST(Character, BindPoseDeformsToNothing) {
+  SceneDocument scene = bulgedArm();
+  CharacterBind bind = bindCharacter(scene, defaultCatalogue());
+  ASSERT_TRUE(bind.ok());
+  ThreadPool pool(1);
+  CharacterPose rest = deformCharacter(bind.character, -1, 0, pool);
+  const auto& source = skinnedPrimitives(scene)[0].geometry.positions;
+  ASSERT_EQ(rest.primitives.size(), 1u);
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    ASSERT_NEAR(rest.primitives[0].positions[i], source[i], 1e-5) << i;
+  }
+  EXPECT_EQ(rest.max_amount, 0);
+}
+
+TEST(Character, BakeAgreesWithDeformAtEveryKeyframe) {
+  SceneDocument scene = bulgedArm();
+  const Catalogue catalogue = defaultCatalogue();
+  CharacterBind bind = bindCharacter(scene, catalogue);
+  ASSERT_TRUE(bind.ok());
+  SceneDocument baked = scene;
+  BakeResult bake = bakeCharacter(baked, catalogue);
+  ASSERT_TRUE(bake.ok());
+  ASSERT_EQ(bake.targets.size(), 1u);
+  EXPECT_EQ(bake.targets[0].joint, "shoulder");
+  EXPECT_EQ(bake.animations, 1u);
+  EXPECT_GT(bake.max_displacement, 0.0);
+
+  ThreadPool pool(2);
+  const AnimationInfo info = animations(scene)[0];
+  ASSERT_GE(info.times.size(), 2u);
+  double largest_difference_from_skinning = 0;
+  for (double t : info.times) {
+    CharacterPose ours = deformCharacter(bind.character, 0, t, pool);
+    const std::vector<double> viewer = viewerPositions(baked, 0, 0, t);
+    const std::vector<double> skinning_only = [&] {
+      CharacterPose p = deformCharacterWithAmount(bind.character, 0, t, 0.0f, pool);
+      return std::vector<double>(p.primitives[0].positions.begin(), p.primitives[0].positions.end());
+    }();
+    for (std::size_t i = 0; i < viewer.size(); ++i) {
+      ASSERT_NEAR(ours.primitives[0].positions[i], viewer[i], 1e-5) << "t=" << t << " i=" << i;
+      largest_difference_from_skinning =
+          std::max(largest_difference_from_skinning, std::fabs(viewer[i] - skinning_only[i]));
+    }
+  }
+  // The bake must actually bulge, not just agree on zero.
+  EXPECT_GT(largest_difference_from_skinning, 1e-3);
+}
+
+TEST(Character, BakeAtFpsSamplesUniformly) {
+  SceneDocument scene = bulgedArm();
+  BakeOptions options;
+  options.fps = 10;
+  double last_progress = 0;
+  options.progress = [&](double f) { last_progress = f; };
+  BakeResult bake = bakeCharacter(scene, defaultCatalogue(), options);
+  ASSERT_TRUE(bake.ok());
+  const double duration = animations(scene)[0].duration;
+  EXPECT_EQ(bake.samples, static_cast<std::size_t>(std::ceil(duration * 10 - 1e-9)) + 1);
+  EXPECT_DOUBLE_EQ(last_progress, 1.0);
+}
+
+TEST(Character, FailedBakeLeavesDocumentUntouched) {
+  SceneDocument scene = bulgedArm(999);
+  const std::vector<std::uint8_t> before = encodeScene(scene, true).bytes;
+  BakeResult bake = bakeCharacter(scene, defaultCatalogue());
+  EXPECT_FALSE(bake.ok());
+  EXPECT_EQ(encodeScene(scene, true).bytes, before);
+}
+
+bool validatorAccepts(const std::filesystem::path& file, std::string* report) {
+  const auto result = runCommand("node " + std::string(BULGEKIT_SOURCE_DIR) +
+                                 "/tests/tools/validate_gltf.mjs " + file.string());
+  *report = result.out + result.err;
+  return result.exit_code == 0;
+}
+
+TEST(Character, BakedArmPassesTheKhronosValidator) {
+  SceneDocument scene = bulgedArm();
+  ASSERT_TRUE(bakeCharacter(scene, defaultCatalogue()).ok());
+  const auto dir = makeScratchDir("character_validator");
+  const auto file = dir / "arm_bulged.glb";
+  ASSERT_FALSE(saveScene(scene, file).has_value());
+  std::string report;
+  EXPECT_TRUE(validatorAccepts(file, &report)) << report;
+}
+
+// The largest |x - p| and |y| over every keypoint of a definition: the cubic
+// never overshoots and the blend around the bone is convex, so no vertex can
+// move further than w·L·hypot of these (times the factor).
+double reachOf(const Definition& definition) {
+  double along = 0, out = 0;
+  for (const Section& s : definition.sections) {
+    for (const Keypoint& k : s.keypoints) {
+      along = std::max(along, std::fabs(k.x - k.p));
+      out = std::max(out, std::fabs(k.y));
+    }
+  }
+  return std::hypot(along, out);
+}
+
+// Debian's assimp-testmodels character, converted to glTF by assimp-utils as
+// a rigger would: its upper arms and thighs get bulges.
+TEST(Character, RealCharacterBakesAndValidates) {
+  const std::filesystem::path source = "/usr/share/assimp/models/X/BCN_Epileptic.X";
+  ASSERT_TRUE(std::filesystem::exists(source))
+      << "assimp-testmodels is not installed (scripts/setup.sh installs it)";
+  const auto dir = makeScratchDir("character_real");
+  const auto converted = dir / "BCN_Epileptic.glb";
+  const auto convert = runCommand("assimp export " + source.string() + " " + converted.string() + " -fglb2");
+  ASSERT_EQ(convert.exit_code, 0) << convert.out << convert.err;
+
+  SceneLoadResult loaded = loadScene(converted);
+  ASSERT_TRUE(loaded.document.has_value());
+  ASSERT_FALSE(hasErrors(loaded.diagnostics));
+  SceneDocument scene = std::move(*loaded.document);
+  struct Assignment {
+    const char* joint;
+    std::int32_t code;
+    bool mirror;
+  };
+  const Assignment assignments[] = {{"B_UpperArm_Left", 2, false},
+                                    {"B_UpperArm_Right", 2, true},
+                                    {"B_Hip_Left", 7, false},
+                                    {"B_Hip_Right", 1, true}};
+  for (const Assignment& a : assignments) {
+    BulgeAttributes attributes;
+    attributes.code = a.code;
+    attributes.mirror = a.mirror;
+    attributes.factor = 1.5;
+    ASSERT_FALSE(assignBulge(scene, a.joint, attributes).has_value()) << a.joint;
+  }
+  const Catalogue catalogue = defaultCatalogue();
+  CharacterBind bind = bindCharacter(scene, catalogue);
+  ASSERT_TRUE(bind.ok()) << (bind.diagnostics.empty() ? "" : bind.diagnostics[0].message);
+  // A joint's field is bound on every primitive of its skin; the one that
+  // holds the limb moves, the others (head, say) have no weight on it.
+  const auto& skins = sceneSkins(scene);
+  std::map<std::string, double> largest_by_joint;
+  for (const BoundPrimitive& p : bind.character.primitives) {
+    const auto& joints = skins[skinnedPrimitives(scene)[p.primitive].skin].skeleton.joints;
+    for (const BulgeField& field : p.bound.fields) {
+      const Definition* definition = findDefinition(catalogue, field.code);
+      ASSERT_NE(definition, nullptr);
+      const double bound = field.factor * field.length * reachOf(*definition);
+      double largest = 0;
+      for (std::size_t i = 0; i + 2 < field.position_deltas.size(); i += 3) {
+        largest = std::max(largest, std::hypot(field.position_deltas[i], field.position_deltas[i + 1],
+                                                field.position_deltas[i + 2]) * field.factor);
+      }
+      const std::string& joint = joints[field.joint].name;
+      EXPECT_LE(largest, bound * (1 + 1e-5)) << joint;
+      if (definition->code == 1) {  // the Uniform Ring has x == p: only y moves a vertex
+        double max_y = 0;
+        for (const Keypoint& k : definition->sections[0].keypoints) max_y = std::max(max_y, std::fabs(k.y));
+        EXPECT_LE(largest, field.factor * field.length * max_y * (1 + 1e-5)) << joint;
+      }
+      largest_by_joint[joint] = std::max(largest_by_joint[joint], largest);
+    }
+  }
+  ASSERT_EQ(largest_by_joint.size(), 4u);
+  for (const auto& [joint, largest] : largest_by_joint) EXPECT_GT(largest, 0.0) << joint;
+
+  BakeResult bake = bakeCharacter(scene, catalogue);
+  ASSERT_TRUE(bake.ok());
+  EXPECT_GE(bake.targets.size(), 4u);
+  const auto baked = dir / "BCN_Epileptic_bulged.glb";
+  ASSERT_FALSE(saveScene(scene, baked).has_value());
+  std::string report;
+  EXPECT_TRUE(validatorAccepts(baked, &report)) << report;
+}
+
+}  // namespace
+}  // namespace bulgekit

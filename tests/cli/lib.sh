@@ -1,0 +1,71 @@
+# tests/cli/lib.sh: small assertions for the CLI tests. Source it:
+#
+#   source "$SOURCE_DIR/tests/cli/lib.sh"
+#   run "$BULGE" check file          # sets $status, $out (stdout) and $err (stderr)
+#   assert_exit 1 "$BULGE" check bad  # runs, then checks the exit status
+#   assert_eq "$out" "expected" "what is compared"
+#   assert_contains "$err" "error:" "what is looked at"
+#
+# Every assertion names what it checked when it fails, and fails the script.
+
+# Prints the message and where in the test it failed, then ends the script with 1.
+fail() {
+  echo "FAIL: $*" >&2
+  local i
+  for ((i = 1; i < ${#BASH_SOURCE[@]}; i++)); do
+    if [[ "${BASH_SOURCE[i]}" != */lib.sh ]]; then
+      echo "  at ${BASH_SOURCE[i]}:${BASH_LINENO[i - 1]}" >&2
+      break
+    fi
+  done
+  exit 1
+}
+
+# run CMD ARGS...: runs the command, setting $status, and $out and $err to what
+# it printed (without trailing newlines, as $(...) gives). Leaves `set -e` as it was.
+run() {
+  local out_file err_file errexit=0
+  [[ $- == *e* ]] && errexit=1
+  out_file=$(mktemp)
+  err_file=$(mktemp)
+  set +e
+  "$@" >"$out_file" 2>"$err_file"
+  status=$?
+  if [ "$errexit" = 1 ]; then set -e; fi
+  out=$(cat "$out_file")
+  err=$(cat "$err_file")
+  rm -f "$out_file" "$err_file"
+}
+
+# assert_eq ACTUAL EXPECTED [WHAT]
+assert_eq() {
+  if [ "$1" != "$2" ]; then
+    fail "${3:-values differ}"$'\n'"  expected: [$2]"$'\n'"  actual:   [$1]"
+  fi
+}
+
+# assert_contains HAYSTACK NEEDLE [WHAT]
+assert_contains() {
+  case "$1" in
+    *"$2"*) ;;
+    *) fail "${3:-text does not contain [$2]}"$'\n'"  looked for: [$2]"$'\n'"  in: [$1]" ;;
+  esac
+}
+
+# assert_not_contains HAYSTACK NEEDLE [WHAT]
+assert_not_contains() {
+  case "$1" in
+    *"$2"*) fail "${3:-text contains [$2]}"$'\n'"  in: [$1]" ;;
+    *) ;;
+  esac
+}
+
+# assert_exit STATUS CMD ARGS...: runs the command (as run does) and checks its exit status.
+assert_exit() {
+  local expected=$1
+  shift
+  run "$@"
+  if [ "$status" != "$expected" ]; then
+    fail "exit $status, expected $expected: $*"$'\n'"  stdout: [$out]"$'\n'"  stderr: [$err]"
+  fi
+}

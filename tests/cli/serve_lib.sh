@@ -1,0 +1,46 @@
+# Shared by the serve tests (sourced, not run: it does not end in _test.sh).
+# start_serve PROJECT LOG: starts `$BULGE serve` on a free port in the
+# background and sets SERVE_PID and SERVE_URL (with the token).
+start_serve() {
+  local project=$1 log=$2
+  "$BULGE" serve --project "$project" --port 0 >"$log" 2>"$log.err" &
+  SERVE_PID=$!
+  SERVE_URL=""
+  for _ in $(seq 1 200); do
+    SERVE_URL=$(grep -m1 '^http://' "$log" 2>/dev/null || true)
+    [ -n "$SERVE_URL" ] && return 0
+    if ! kill -0 "$SERVE_PID" 2>/dev/null; then
+      echo "bulge serve exited early:" >&2
+      cat "$log" "$log.err" >&2
+      return 1
+    fi
+    sleep 0.1
+  done
+  echo "bulge serve printed no URL" >&2
+  cat "$log" "$log.err" >&2
+  return 1
+}
+
+# stop_serve: SIGTERM to the server started above, and wait for it.
+stop_serve() {
+  if [ -n "${SERVE_PID:-}" ] && kill -0 "$SERVE_PID" 2>/dev/null; then
+    kill -TERM "$SERVE_PID"
+    wait "$SERVE_PID" || true
+  fi
+  SERVE_PID=""
+}
+
+# make_project DIR: a project with the default catalogue and, when the tool
+# can make it, the demo arm in wire/ referencing "Biceps" (code 2).
+make_project() {
+  local dir=$1
+  if "$BULGE" demo "$dir" >/dev/null 2>&1 && [ -f "$dir/wire/arm.gltf" ]; then
+    # Keep only the scene that references code 2, so the test knows every reference.
+    find "$dir/wire" -type f ! -name arm.gltf ! -name '*.bin' -delete
+    return 0
+  fi
+  if ! "$BULGE" init "$dir" >/dev/null 2>&1; then
+    mkdir -p "$dir/misc_data" "$dir/wire"
+    cp "$SOURCE_DIR/data/bulge_types" "$dir/misc_data/bulge_types"
+  fi
+}

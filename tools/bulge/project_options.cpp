@@ -1,0 +1,46 @@
+#include "project_options.h"
+
+#include "command.h"
+
+namespace bulge {
+
+void addProjectOptions(CLI::App* command, ProjectOptions& options) {
+  command->add_option("--project", options.project,
+                      "Project folder (else $BULGE_PROJECT, else the nearest misc_data/ above)");
+  command->add_option("--catalogue", options.catalogue,
+                      "A bulge_types file to use instead of the project's");
+}
+
+std::optional<bulgekit::CatalogueLookup> lookUpCatalogue(
+    const ProjectOptions& options, const std::optional<std::filesystem::path>& scene) {
+  bulgekit::ProjectQuery query;
+  if (!options.project.empty()) query.project_dir = options.project;
+  query.scene = scene;
+  std::optional<std::filesystem::path> override_path;
+  if (!options.catalogue.empty()) override_path = options.catalogue;
+  bulgekit::CatalogueLookup lookup = bulgekit::resolveCatalogue(override_path, query);
+  if (!lookup.ok()) {
+    printError(lookup.error);
+    return std::nullopt;
+  }
+  return lookup;
+}
+
+std::optional<ProjectCatalogue> loadProjectCatalogue(
+    const ProjectOptions& options, const std::optional<std::filesystem::path>& scene) {
+  std::optional<bulgekit::CatalogueLookup> lookup = lookUpCatalogue(options, scene);
+  if (!lookup) return std::nullopt;
+  bulgekit::LoadResult load = bulgekit::loadCatalogue(*lookup->file);
+  if (!load.ok()) {
+    printError(load.error->message);
+    return std::nullopt;
+  }
+  if (load.installed_default) {
+    printError("installed the default catalogue at " + lookup->file->path.string());
+  }
+  printDiagnostics(lookup->file->path.string(), load.read.diagnostics);
+  if (load.errlog_error) printError(load.errlog_error->message);
+  return ProjectCatalogue{std::move(*lookup), std::move(load)};
+}
+
+}  // namespace bulge

@@ -1,0 +1,39 @@
+// Shared by every subcommand that works on a project's catalogue: the
+// --project and --catalogue options and the load that follows them.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "bulgekit/project.h"
+
+namespace bulge {
+
+struct ProjectOptions {
+  std::string project;    // --project DIR
+  std::string catalogue;  // --catalogue FILE
+};
+
+// Adds --project DIR and --catalogue FILE to `command`.
+void addProjectOptions(CLI::App* command, ProjectOptions& options);
+
+// Which catalogue the options (and, when given, the scene being worked on) name.
+// Prints the error and returns nullopt when none can be found.
+std::optional<bulgekit::CatalogueLookup> lookUpCatalogue(
+    const ProjectOptions& options, const std::optional<std::filesystem::path>& scene = {});
+
+struct ProjectCatalogue {
+  bulgekit::CatalogueLookup lookup;
+  bulgekit::LoadResult load;
+};
+
+// Looks the catalogue up and loads it (installing the default, writing the
+// errlog), printing its diagnostics on stderr. nullopt, with the error
+// printed, when it cannot be read.
+std::optional<ProjectCatalogue> loadProjectCatalogue(
+    const ProjectOptions& options, const std::optional<std::filesystem::path>& scene = {});
+
+}  // namespace bulge

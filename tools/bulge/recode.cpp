@@ -1,0 +1,88 @@
+// bulge recode CODE NEWCODE: gives a definition a new code, and every scene's joints with it.
+#include <iostream>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "command.h"
+#include "edit_support.h"
+
+namespace bulge {
+namespace {
+
+struct RecodeOptions {
+  ProjectOptions project;
+  std::string code;
+  std::string new_code;
+  bool yes = false;
+};
+
+int runRecode(const RecodeOptions& options) {
+  const CodeArgument code = parseCode(options.code, "CODE");
+  if (!code.code) return code.exit_code;
+  const std::optional<std::int64_t> new_code = parseInteger(options.new_code, "NEWCODE");
+  if (!new_code) return kExitUsage;
+  const std::optional<EditTarget> target = lookUpEditTarget(options.project);
+  if (!target) return kExitUsage;
+
+  EditSpec spec;
+  spec.touched_codes = {*code.code};
+  // Joints that already reference NEWCODE (a missing code) will use this bulge too.
+  if (!bulgekit::checkCode(*new_code) && *new_code != *code.code) {
+    spec.touched_codes.push_back(static_cast<std::int32_t>(*new_code));
+  }
+  spec.change = fmt::format("recoding bulge {} to {}", *code.code, *new_code);
+  spec.apply = [&](bulgekit::Catalogue& catalogue) {
+    return bulgekit::recodeDefinition(catalogue, *code.code, *new_code);
+  };
+  spec.done = [&](const bulgekit::EditReport&, const bulgekit::EditResult& result) {
+    if (result.status == bulgekit::EditStatus::kUnchanged) {
+      std::cout << fmt::format("bulge {} already has code {}; nothing changed\n", *code.code,
+                               *new_code);
+      return kExitOk;
+    }
+    std::cout << fmt::format("recoded bulge {} to {} in {}\n", *code.code, *new_code,
+                             target->file.path.string());
+    if (!target->wire) return kExitOk;
+    const bulgekit::ReferenceScan changed =
+        bulgekit::recodeReferences(*target->wire, *code.code, static_cast<std::int32_t>(*new_code));
+    for (const bulgekit::SceneReference& reference : changed.references) {
+      std::cout << fmt::format("rewrote {} joint {}: code {} -> {}\n",
+                               displayScene(*target, reference.scene), reference.joint, *code.code,
+                               reference.code);
+    }
+    if (changed.diagnostics.empty()) return kExitOk;
+    for (const bulgekit::Diagnostic& diagnostic : changed.diagnostics) {
+      printError("error: " + diagnostic.message);
+    }
+    printError(fmt::format(
+        "the catalogue has the new code, but the scenes above still reference {}; `bulge refs {}` "
+        "lists them, and `bulge assign` can set their code to {}",
+        *code.code, *code.code, *new_code));
+    return kExitUsage;
+  };
+  return runCatalogueEdit(*target, spec, options.yes);
+}
+
+void setupRecode(CLI::App& app) {
+  auto options = std::make_shared<RecodeOptions>();
+  CLI::App* command =
+      app.add_subcommand("recode", "Give a bulge definition a new code, rewriting the scenes");
+  command->footer(
+      "The catalogue is saved with the new code, then every scene in wire/ whose joints\n"
+      "reference CODE is rewritten to reference NEWCODE (other joint attributes kept).\n"
+      "A NEWCODE already used by another bulge is refused. When scenes reference CODE\n"
+      "(or already reference NEWCODE) the joints are listed and the change confirmed.\n\n"
+      "Example:\n  bulge recode 5 105\n  bulge recode 5 105 --yes --project my_character");
+  command->add_option("CODE", options->code, "The bulge's code")->required();
+  command->add_option("NEWCODE", options->new_code, "Its new code (0..2147483647, unused)")
+      ->required();
+  command->add_flag("--yes,-y", options->yes, "Change referenced bulges without asking");
+  addProjectOptions(command, options->project);
+  command->callback([options] { exitCode() = runRecode(*options); });
+}
+
+BULGE_COMMAND(112, setupRecode);
+
+}  // namespace
+}  // namespace bulge

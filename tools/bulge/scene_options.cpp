@@ -1,0 +1,60 @@
+#include "scene_options.h"
+
+#include <filesystem>
+
+#include "bulgekit/file_io.h"
+#include "command.h"
+
+namespace bulge {
+
+std::optional<bulgekit::SceneDocument> loadSceneFile(const std::string& path, int& failure_exit,
+                                                     bool allow_attribute_errors) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    printError("cannot read '" + path + "': " +
+               (std::filesystem::exists(path, ec) ? "it is not a file" : "no such file"));
+    failure_exit = kExitUsage;
+    return std::nullopt;
+  }
+  failure_exit = kExitFaulty;
+  bulgekit::SceneLoadResult loaded = bulgekit::loadScene(path);
+  printDiagnostics(path, loaded.diagnostics);
+  if (!loaded.document) return std::nullopt;
+  if (!allow_attribute_errors && bulgekit::hasErrors(loaded.diagnostics)) return std::nullopt;
+  return std::move(loaded.document);
+}
+
+std::optional<ProjectCatalogue> loadCatalogueForScene(const ProjectOptions& options,
+                                                      const std::string& scene_path) {
+  return loadProjectCatalogue(options, std::filesystem::path(scene_path));
+}
+
+bool saveSceneKeepingBackup(const bulgekit::SceneDocument& document, const std::string& path) {
+  bulgekit::FileRead previous = bulgekit::readFile(path);
+  if (previous.contents) {
+    if (std::string error = bulgekit::writeFileAtomically(path + ".bak", *previous.contents);
+        !error.empty()) {
+      printError(error);
+      return false;
+    }
+  }
+  if (std::optional<bulgekit::Diagnostic> error = bulgekit::saveScene(document, path)) {
+    printError(error->message);
+    return false;
+  }
+  return true;
+}
+
+std::optional<int> chooseAnimation(const bulgekit::SceneDocument& document, const std::string& key) {
+  if (key.empty()) return bulgekit::animations(document).empty() ? -1 : 0;
+  std::optional<int> found = bulgekit::findAnimation(document, key);
+  if (!found) {
+    std::string names;
+    for (const auto& info : bulgekit::animations(document)) names += " '" + info.name + "'";
+    printError("no animation '" + key + "' in " + document.name() +
+               (names.empty() ? " (it has none)" : "; it has" + names));
+  }
+  return found;
+}
+
+}  // namespace bulge

@@ -1,0 +1,45 @@
+// bulge unassign SCENE JOINT: takes a joint's bulge away.
+#include <iostream>
+#include <memory>
+
+#include "command.h"
+#include "scene_options.h"
+
+namespace bulge {
+namespace {
+
+struct UnassignOptions {
+  std::string scene;
+  std::string joint;
+};
+
+int runUnassign(const UnassignOptions& options) {
+  int failure_exit = kExitFaulty;
+  std::optional<bulgekit::SceneDocument> document =
+      loadSceneFile(options.scene, failure_exit, true);
+  if (!document) return failure_exit;
+  if (std::optional<bulgekit::Diagnostic> error = bulgekit::unassignBulge(*document, options.joint)) {
+    printError(error->message);
+    return kExitFaulty;
+  }
+  if (!saveSceneKeepingBackup(*document, options.scene)) return kExitUsage;
+  std::cout << options.scene << ": joint '" << options.joint << "' has no bulge now\n";
+  return kExitOk;
+}
+
+void setupUnassign(CLI::App& app) {
+  auto options = std::make_shared<UnassignOptions>();
+  CLI::App* command = app.add_subcommand("unassign", "Remove a joint's bulge attributes");
+  command->footer(
+      "Removes the bulge_* keys from the joint's node extras; other extras stay.\n"
+      "The previous file is kept as SCENE.bak.\n\n"
+      "Example:\n  bulge unassign wire/arm.gltf upperarm_l");
+  command->add_option("SCENE", options->scene, "The .gltf or .glb scene")->required();
+  command->add_option("JOINT", options->joint, "The joint's node name")->required();
+  command->callback([options] { exitCode() = runUnassign(*options); });
+}
+
+BULGE_COMMAND(210, setupUnassign);
+
+}  // namespace
+}  // namespace bulge
