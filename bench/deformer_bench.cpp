@@ -1,11 +1,14 @@
 // The deformer's figures of DESIGN §6, as ratios within one run:
 //
 //   BM_FrameNoBulge/threads:N      one frame, 1M vertices, 4 influences, 64 joints, no bulge
-//   BM_FrameBulge16/threads:N      the same mesh and pose with 16 bulged joints
+//   BM_FrameNoBulgeMixedJoints/... the same where no 16 neighbours share their joints
+//                                  (the kernels' general path; same bytes)
+//   BM_FrameBulge16/threads:N      the first mesh and pose with 16 bulged joints
 //   BM_FrameBound/threads:N        the no-bulge frame's bytes (positions, joint indices,
 //                                  weights in; positions out) moved with trivial arithmetic
 //   BM_FrameBoundBulge16/threads:N the same plus the 16 bulge fields' bytes in
 //   BM_Bind/threads:N              binding 1M vertices, one bulged joint
+//   BM_BindAllVertices/threads:N   the same when every vertex is under the bulge
 //
 // Targets: NoBulge/1 >= 0.5 x Bound/1 in speed; Bulge16 <= 1.25 x NoBulge in
 // time; NoBulge/2 >= 0.65 x Bound/2 in speed; Bind < 50 ms. Frames are
@@ -90,7 +93,8 @@ SkinnedMesh tube(std::size_t vertices, double height, Weigh weigh) {
       const double angle = 2 * std::numbers::pi * s / kSegments;
       const auto c = static_cast<float>(std::cos(angle));
       const auto n = static_cast<float>(std::sin(angle));
-      mesh.positions.insert(mesh.positions.end(), {kRadius * n, static_cast<float>(y), kRadius * c});
+      mesh.positions.insert(mesh.positions.end(),
+                            {kRadius * n, static_cast<float>(y), kRadius * c});
       mesh.normals.insert(mesh.normals.end(), {n, 0.0f, c});
       mesh.joints.insert(mesh.joints.end(), joints, joints + 4);
       mesh.weights.insert(mesh.weights.end(), weights, weights + 4);
@@ -100,7 +104,8 @@ SkinnedMesh tube(std::size_t vertices, double height, Weigh weigh) {
     for (std::uint32_t s = 0; s < kSegments; ++s) {
       const std::uint32_t a = r * kSegments + s;
       const std::uint32_t b = r * kSegments + (s + 1) % kSegments;
-      mesh.indices.insert(mesh.indices.end(), {a, b, a + kSegments, b, b + kSegments, a + kSegments});
+      mesh.indices.insert(mesh.indices.end(),
+                          {a, b, a + kSegments, b, b + kSegments, a + kSegments});
     }
   }
   return mesh;
@@ -143,8 +148,22 @@ Pose framePose() {
   return pose;
 }
 
+// The frame mesh with every other vertex of a ring on the joints one before
+// (so that no 16 neighbours share their joints): the kernels' general path.
+SkinnedMesh mixedMesh() {
+  SkinnedMesh mesh = frameMesh();
+  for (std::size_t v = 1; v < mesh.vertexCount(); v += 2) {
+    for (std::size_t s = 0; s < 4; ++s) {
+      std::uint16_t& joint = mesh.joints[4 * v + s];
+      if (joint > 0) --joint;
+    }
+  }
+  return mesh;
+}
+
 struct FrameRig {
   BoundMesh plain;
+  BoundMesh mixed;
   BoundMesh bulged;
   Pose pose;
   std::vector<float> amounts;
@@ -160,6 +179,7 @@ FrameRig& frameRig() {
     options.pool = &pool(2);
     options.dense_fields = false;
     r->plain = bindMesh(skeleton, mesh, catalogue(), options).bound;
+    r->mixed = bindMesh(skeleton, mixedMesh(), catalogue(), options).bound;
     // Every fourth joint bulged: 2, 6, ..., 62 (16 joints, each with a child).
     for (int j = 2; j < kJoints; j += 4) {
       BulgeAttributes bulge;
@@ -197,6 +217,12 @@ void runFrame(benchmark::State& state, const BoundMesh& bound, std::span<const f
 
 void BM_FrameNoBulge(benchmark::State& state) {
   runFrame(state, frameRig().plain, {});
+}
+
+// The same bytes as BM_FrameNoBulge (compare with BM_FrameBound), but no
+// sixteen neighbours share their joints.
+void BM_FrameNoBulgeMixedJoints(benchmark::State& state) {
+  runFrame(state, frameRig().mixed, {});
 }
 
 void BM_FrameBulge16(benchmark::State& state) {
@@ -285,18 +311,44 @@ void runBound(benchmark::State& state, const BoundMesh& bound, std::span<const f
   state.SetBytesProcessed(state.iterations() * frameBytes(layout, !amounts.empty()));
 }
 
-void BM_FrameBound(benchmark::State& state) { runBound(state, frameRig().plain, {}); }
+void BM_FrameBound(benchmark::State& state) {
+  runBound(state, frameRig().plain, {});
+}
 
 void BM_FrameBoundBulge16(benchmark::State& state) {
   FrameRig& rig = frameRig();
   runBound(state, rig.bulged, rig.amounts);
 }
 
-// Binding, worst case: every one of the 1M vertices weighs on the bulged
-// joint, whose definition has two sections (so θ is computed for each), and
-// the mesh has 2M indexed triangles (so every normal delta is computed).
-// Dense morph-target fields are produced, as for a bake.
+// Binding the frame's mesh (1M vertices, 64 joints, 2M triangles) with one
+// bulged joint, as a bake would: dense morph-target fields are produced. The
+// joint's bulge covers the vertices that weigh on it (1/16 of the mesh).
 void BM_Bind(benchmark::State& state) {
+  static const SkinnedMesh mesh = frameMesh();
+  static const Skeleton skeleton = [] {
+    Skeleton s = chainSkeleton(kJoints);
+    BulgeAttributes bulge;
+    bulge.code = 5;
+    s.joints[30].bulge = bulge;
+    return s;
+  }();
+  static const Catalogue definitions = catalogue();
+  BindOptions options;
+  options.pool = &pool(state.range(0));
+  for (auto _ : state) {
+    BindResult result = bindMesh(skeleton, mesh, definitions, options);
+    if (result.bound.fields.size() != 1) {
+      state.SkipWithError("binding failed");
+      return;
+    }
+    benchmark::DoNotOptimize(result);
+  }
+}
+
+// The worst case: every one of the 1M vertices weighs on the bulged joint,
+// whose definition has two sections (so θ is computed for each), and all 2M
+// triangles move (so every vertex gets a normal delta).
+void BM_BindAllVertices(benchmark::State& state) {
   static const SkinnedMesh mesh =
       tube(kVertices, 1.0, [](double y, std::uint16_t* joints, float* weights) {
         const auto f = static_cast<float>(y);
@@ -331,8 +383,10 @@ void threadArgs(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_FrameBound)->Apply(threadArgs);
 BENCHMARK(BM_FrameNoBulge)->Apply(threadArgs);
+BENCHMARK(BM_FrameNoBulgeMixedJoints)->Apply(threadArgs);
 BENCHMARK(BM_FrameBoundBulge16)->Apply(threadArgs);
 BENCHMARK(BM_FrameBulge16)->Apply(threadArgs);
 BENCHMARK(BM_Bind)->Apply(threadArgs);
+BENCHMARK(BM_BindAllVertices)->Apply(threadArgs);
 
 }  // namespace

@@ -22,7 +22,9 @@ std::string describeByte(unsigned char byte) {
 }
 
 // The way numbers appear in messages: short, but exact enough to find in the file.
-std::string showNumber(double value) { return fmt::format("{}", value); }
+std::string showNumber(double value) {
+  return fmt::format("{}", value);
+}
 
 }  // namespace
 

@@ -12,7 +12,8 @@ using json = nlohmann::ordered_json;
 
 // Whole numbers print as integers ([1,1,0]), as the documented shape shows.
 json number(double value) {
-  if (std::trunc(value) == value && std::fabs(value) < 1e15 && !(value == 0 && std::signbit(value))) {
+  if (std::trunc(value) == value && std::fabs(value) < 1e15 &&
+      !(value == 0 && std::signbit(value))) {
     return static_cast<std::int64_t>(value);
   }
   return value;
@@ -72,7 +73,9 @@ std::string listingToJson(const Catalogue& catalogue, const std::vector<Diagnost
   return dump(out);
 }
 
-std::string definitionToJson(const Definition& definition) { return dump(definitionValue(definition)); }
+std::string definitionToJson(const Definition& definition) {
+  return dump(definitionValue(definition));
+}
 
 std::string diagnosticsToJson(const std::vector<Diagnostic>& diagnostics) {
   return dump(diagnosticsValue(diagnostics));

@@ -155,7 +155,8 @@ BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
       continue;
     }
     std::vector<MorphTarget> targets;
-    const auto& joints = sceneSkins(document)[static_cast<std::size_t>(primitive.skin)].skeleton.joints;
+    const auto& joints =
+        sceneSkins(document)[static_cast<std::size_t>(primitive.skin)].skeleton.joints;
     for (std::size_t f = 0; f < bound.bound.fields.size(); ++f) {
       const BulgeField& field = bound.bound.fields[f];
       // A joint that weighs on no vertex of this mesh would make a target that moves nothing.
@@ -194,7 +195,8 @@ BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
         // The mesh's own targets keep the weights the animation gave them.
         const std::vector<double> existing = morphWeightsAt(document, node, static_cast<int>(a), t);
         for (int k = 0; k < ours_first; ++k) {
-          weights.push_back(k < static_cast<int>(existing.size()) ? static_cast<float>(existing[k]) : 0.f);
+          weights.push_back(k < static_cast<int>(existing.size()) ? static_cast<float>(existing[k])
+                                                                  : 0.f);
         }
         std::map<const BoundPrimitive*, std::vector<float>> amounts;
         for (const Driven& d : driven) {
@@ -202,8 +204,9 @@ BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
           if (fresh) it->second = amountsAt(*d.bound, document, static_cast<int>(a), t, nullptr);
           const float amount = it->second[d.field];
           weights.push_back(amount);
-          result.max_displacement = std::max(
-              result.max_displacement, static_cast<double>(amount) * d.bound->bound.fields[d.field].max_delta);
+          result.max_displacement =
+              std::max(result.max_displacement,
+                       static_cast<double>(amount) * d.bound->bound.fields[d.field].max_delta);
         }
         ++result.samples;
       }

@@ -107,9 +107,9 @@ struct FieldRange {
 };
 
 struct FieldStore {
-  bool compact = false;     // positions hold (β, γ) per vertex instead of a 3-vector
-  Buffer<float> positions;  // the ranges' vertices one after another, padded
-  Buffer<float> normals;    // 3 floats per vertex, padded
+  bool compact = false;            // positions hold (β, γ) per vertex instead of a 3-vector
+  Buffer<float> positions;         // the ranges' vertices one after another, padded
+  Buffer<float> normals;           // 3 floats per vertex, padded
   std::vector<FieldRange> ranges;  // ascending, disjoint
   float origin[3] = {};
   float axis[3] = {};
@@ -147,7 +147,11 @@ using detail::Piece;
 constexpr std::size_t kPadFloats = 4;
 // Internal pieces are at most this long, so that a frame splits into enough
 // parts for the threads to share.
-constexpr std::uint32_t kPieceLength = 2048;
+constexpr std::uint32_t kPieceLength = detail::kMaxPieceLength;
+// A run of the original order shorter than this is not worth a piece of its
+// own (each costs a call and a tail); such runs are gathered into scattered
+// pieces, whose outputs go through the order array.
+constexpr std::uint32_t kMinRun = 64;
 // Inside one field, a run of this many untouched vertices ends a range: up to
 // it, storing zeros is cheaper than another piece.
 constexpr std::uint32_t kRangeGap = 32;
@@ -156,14 +160,24 @@ constexpr std::uint32_t kRangeGap = 32;
 constexpr double kOnAxis = 1e-6;
 constexpr double kDegrees = 180.0 / std::numbers::pi;
 
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3 add(const Vec3& a, const Vec3& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
-Vec3 scale(const Vec3& a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+Vec3 sub(const Vec3& a, const Vec3& b) {
+  return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+}
+Vec3 add(const Vec3& a, const Vec3& b) {
+  return {a[0] + b[0], a[1] + b[1], a[2] + b[2]};
+}
+Vec3 scale(const Vec3& a, double s) {
+  return {a[0] * s, a[1] * s, a[2] * s};
+}
+double dot(const Vec3& a, const Vec3& b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 Vec3 cross(const Vec3& a, const Vec3& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
 }
-double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
+double norm(const Vec3& a) {
+  return std::sqrt(dot(a, a));
+}
 
 void forChunks(ThreadPool* pool, std::size_t count, std::size_t grain, RangeFunctionRef fn) {
   if (pool != nullptr) {
@@ -171,7 +185,8 @@ void forChunks(ThreadPool* pool, std::size_t count, std::size_t grain, RangeFunc
     return;
   }
   grain = std::max<std::size_t>(grain, 1);
-  for (std::size_t begin = 0; begin < count; begin += grain) fn(begin, std::min(count, begin + grain));
+  for (std::size_t begin = 0; begin < count; begin += grain)
+    fn(begin, std::min(count, begin + grain));
 }
 
 Diagnostic error(std::string message, std::optional<std::int32_t> code = std::nullopt,
@@ -184,7 +199,9 @@ Diagnostic error(std::string message, std::optional<std::int32_t> code = std::nu
   return d;
 }
 
-std::string quoted(const std::string& name) { return "'" + name + "'"; }
+std::string quoted(const std::string& name) {
+  return "'" + name + "'";
+}
 
 // A joint's bind pose (the inverse of its inverse bind matrix), when it has one.
 struct JointPose {
@@ -247,14 +264,23 @@ std::optional<std::string> checkMesh(const Skeleton& skeleton, const SkinnedMesh
     return "the mesh's normals are not 3 floats per vertex";
   }
   if (mesh.indices.size() % 3 != 0) return "the mesh's indices are not 3 per triangle";
-  for (std::uint32_t index : mesh.indices) {
-    if (index >= n) return "the mesh has a triangle index out of range";
-  }
+  // Reductions without early exits, so that the compiler vectorises them:
+  // a million-vertex mesh has millions of indices and slots.
+  std::uint32_t largest = 0;
+  for (std::uint32_t index : mesh.indices) largest = std::max(largest, index);
+  if (!mesh.indices.empty() && largest >= n) return "the mesh has a triangle index out of range";
   if (skeleton.joints.size() > 65536) return "the skeleton has more than 65536 joints";
+  const std::size_t joints = skeleton.joints.size();
+  bool stray = false;
   for (std::size_t s = 0; s < slots; ++s) {
-    if (mesh.joints[s] >= skeleton.joints.size() && mesh.weights[s] != 0) {
-      return "vertex " + std::to_string(s / static_cast<std::size_t>(mesh.influences)) +
-             " weighs on joint " + std::to_string(mesh.joints[s]) + ", which the skeleton lacks";
+    stray |= mesh.joints[s] >= joints && mesh.weights[s] != 0;
+  }
+  if (stray) {
+    for (std::size_t s = 0; s < slots; ++s) {
+      if (mesh.joints[s] >= joints && mesh.weights[s] != 0) {
+        return "vertex " + std::to_string(s / static_cast<std::size_t>(mesh.influences)) +
+               " weighs on joint " + std::to_string(mesh.joints[s]) + ", which the skeleton lacks";
+      }
     }
   }
   return std::nullopt;
@@ -283,8 +309,8 @@ std::variant<FieldSetup, Diagnostic> setupField(const Skeleton& skeleton,
   const JointPose& at = poses[static_cast<std::size_t>(j)];
   const JointPose& end = poses[static_cast<std::size_t>(child)];
   if (!at.valid || !end.valid) {
-    const std::string& which = at.valid ? skeleton.joints[static_cast<std::size_t>(child)].name
-                                        : joint.name;
+    const std::string& which =
+        at.valid ? skeleton.joints[static_cast<std::size_t>(child)].name : joint.name;
     return error("joint " + name + " cannot be bound: joint " + quoted(which) +
                      " has a singular inverse bind matrix",
                  code, definition->name);
@@ -392,14 +418,15 @@ FieldValue evaluateField(const FieldSetup& setup, const Vec3& vertex, double w) 
 // β = out/ρ and γ = along − β · t, evaluating β · (v − J) + γ · a in floats
 // errs by about ε · |out| · (|v| + |J|) / ρ, against ε · (|v| + L) for the
 // skinning: only vertices very near the axis (but not on it) fail.
-bool compactEnough(const FieldValue& value, const Vec3& vertex, double origin_size,
-                   double length) {
+bool compactEnough(const FieldValue& value, const Vec3& vertex, double origin_size, double length) {
   if (value.outward == 0) return true;
   const double size = norm(vertex);
   return std::abs(value.outward) * (size + origin_size) <= 4 * value.rho * (size + length);
 }
 
-Vec3 load3(const float* at) { return {at[0], at[1], at[2]}; }
+Vec3 load3(const float* at) {
+  return {at[0], at[1], at[2]};
+}
 void store3(float* at, const Vec3& v) {
   for (int c = 0; c < 3; ++c) at[c] = static_cast<float>(v[c]);
 }
@@ -437,8 +464,8 @@ void forTrianglesByOwner(const SkinnedMesh& mesh, ThreadPool* pool, Fn&& fn) {
       const auto low = static_cast<std::uint32_t>(n * part / parts);
       const auto high = static_cast<std::uint32_t>(n * (part + 1) / parts);
       forTriangles(mesh, 0, triangles, [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
-        const bool mine = (a >= low && a < high) || (b >= low && b < high) ||
-                          (c >= low && c < high);
+        const bool mine =
+            (a >= low && a < high) || (b >= low && b < high) || (c >= low && c < high);
         if (mine) fn(a, b, c, low, high);
       });
     }
@@ -501,27 +528,45 @@ std::vector<FieldRange> flaggedRanges(const Buffer<std::uint32_t>& order,
 // used joint. Vertices that weigh on the same joints then have the same
 // joint in every slot, which the AVX-512 kernel exploits; the sum is the same
 // up to rounding. Unused slots may name any joint, even none of the skin's.
+// Each slot is packed into one integer key (joint, unused, weight bits) and
+// the keys sorted by a branch-free network: this runs once per vertex.
 void canonicalSlots(const std::uint16_t* joints, const float* weights, std::size_t influences,
                     std::size_t joint_count, std::uint16_t* joints_out, float* weights_out) {
-  std::uint16_t lowest = std::numeric_limits<std::uint16_t>::max();
+  std::uint32_t lowest = std::numeric_limits<std::uint32_t>::max();
   for (std::size_t s = 0; s < influences; ++s) {
-    if (weights[s] != 0 && joints[s] < lowest) lowest = joints[s];
+    if (weights[s] != 0) lowest = std::min<std::uint32_t>(lowest, joints[s]);
   }
   if (lowest >= joint_count) lowest = 0;
+  std::uint64_t keys[8];
   for (std::size_t s = 0; s < influences; ++s) {
     const bool used = weights[s] != 0;
-    const std::uint16_t joint = used ? joints[s] : lowest;
-    const float weight = weights[s];
-    // Insertion sort by (joint, unused): at most 8 slots.
-    std::size_t at = s;
-    while (at > 0 && (joints_out[at - 1] > joint ||
-                      (joints_out[at - 1] == joint && weights_out[at - 1] == 0 && used))) {
-      joints_out[at] = joints_out[at - 1];
-      weights_out[at] = weights_out[at - 1];
-      --at;
+    const std::uint64_t joint = used ? joints[s] : lowest;
+    std::uint32_t bits;
+    std::memcpy(&bits, &weights[s], sizeof bits);
+    keys[s] = joint << 33 | std::uint64_t{used ? 0u : 1u} << 32 | bits;
+  }
+  auto exchange = [&](int a, int b) {
+    const std::uint64_t low = std::min(keys[a], keys[b]);
+    keys[b] = std::max(keys[a], keys[b]);
+    keys[a] = low;
+  };
+  if (influences == 4) {
+    exchange(0, 1);
+    exchange(2, 3);
+    exchange(0, 2);
+    exchange(1, 3);
+    exchange(1, 2);
+  } else {
+    for (std::size_t s = 1; s < influences; ++s) {
+      for (std::size_t at = s; at > 0 && keys[at - 1] > keys[at]; --at) {
+        std::swap(keys[at - 1], keys[at]);
+      }
     }
-    joints_out[at] = joint;
-    weights_out[at] = weight;
+  }
+  for (std::size_t s = 0; s < influences; ++s) {
+    joints_out[s] = static_cast<std::uint16_t>(keys[s] >> 33);
+    const auto bits = static_cast<std::uint32_t>(keys[s]);
+    std::memcpy(&weights_out[s], &bits, sizeof bits);
   }
 }
 
@@ -562,9 +607,6 @@ void buildPieces(BoundData& data) {
   };
   std::vector<Span> spans;
   std::vector<std::uint32_t> cuts = {0, n};
-  for (std::uint32_t i = 1; i < n; ++i) {
-    if (data.order[i] != data.order[i - 1] + 1) cuts.push_back(i);
-  }
   for (std::size_t f = 0; f < data.fields.size(); ++f) {
     for (const FieldRange& range : data.fields[f].ranges) {
       spans.push_back({static_cast<std::uint32_t>(f), &range});
@@ -590,10 +632,39 @@ void buildPieces(BoundData& data) {
     // thread count rounds the same way.
     std::sort(active.begin(), active.end(),
               [](const Span& a, const Span& b) { return a.field < b.field; });
-    for (std::uint32_t at = begin; at < end; at += kPieceLength) {
+    // Long runs of consecutive original indices become pieces of their own;
+    // short ones are gathered into scattered pieces.
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> runs;  // [begin, end)
+    for (std::uint32_t at = begin; at < end;) {
+      std::uint32_t stop = at + 1;
+      while (stop < end && data.order[stop] == data.order[stop - 1] + 1) ++stop;
+      runs.emplace_back(at, stop);
+      at = stop;
+    }
+    std::vector<std::pair<std::uint32_t, bool>> splits;  // piece begin, scattered
+    for (std::size_t r = 0; r < runs.size();) {
+      const auto [run_begin, run_end] = runs[r];
+      if (run_end - run_begin >= kMinRun) {
+        for (std::uint32_t at = run_begin; at < run_end; at += kPieceLength) {
+          splits.emplace_back(at, false);
+        }
+        ++r;
+        continue;
+      }
+      std::size_t last = r;
+      while (last + 1 < runs.size() && runs[last + 1].second - runs[last + 1].first < kMinRun &&
+             runs[last + 1].second - run_begin <= kPieceLength) {
+        ++last;
+      }
+      splits.emplace_back(run_begin, true);
+      r = last + 1;
+    }
+    for (std::size_t k = 0; k < splits.size(); ++k) {
+      const std::uint32_t at = splits[k].first;
       Piece piece;
       piece.begin = at;
-      piece.end = std::min(end, at + kPieceLength);
+      piece.end = k + 1 < splits.size() ? splits[k + 1].first : end;
+      piece.scattered = splits[k].second ? 1 : 0;
       piece.out_begin = data.order[at];
       piece.refs_begin = static_cast<std::uint32_t>(data.refs.size());
       for (const Span& span : active) {
@@ -731,11 +802,12 @@ BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh, const Cat
       forChunks(pool, n, kGrain, [&](std::size_t first, std::size_t last) {
         std::fill(rest_normals.data() + 3 * first, rest_normals.data() + 3 * last, 0.0f);
       });
-      forTrianglesByOwner(mesh, pool, [&](std::uint32_t a, std::uint32_t b, std::uint32_t c,
-                                          std::uint32_t low, std::uint32_t high) {
-        addOwned(rest_normals.data(), nullptr, low, high, {a, b, c},
-                 faceNormal(mesh.positions.data(), a, b, c));
-      });
+      forTrianglesByOwner(mesh, pool,
+                          [&](std::uint32_t a, std::uint32_t b, std::uint32_t c, std::uint32_t low,
+                              std::uint32_t high) {
+                            addOwned(rest_normals.data(), nullptr, low, high, {a, b, c},
+                                     faceNormal(mesh.positions.data(), a, b, c));
+                          });
     } else {
       rest_epoch = Buffer<std::uint32_t>(n);
       forChunks(pool, n, kGrain, [&](std::size_t first, std::size_t last) {
@@ -831,32 +903,35 @@ BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh, const Cat
     // of the change; then turn the sums into deltas.
     if (rest_normals.size() > 0 && field.vertex_count > 0) {
       const auto epoch = static_cast<std::uint32_t>(f + 1);
-      forTrianglesByOwner(mesh, pool, [&](std::uint32_t a, std::uint32_t b, std::uint32_t c,
-                                          std::uint32_t low, std::uint32_t high) {
-        if (!(in_field[a] || in_field[b] || in_field[c])) return;
-        for (std::uint32_t corner : {a, b, c}) {
-          if (corner >= low && corner < high) in_normals[corner] = 1;
-        }
-      });
-      forTrianglesByOwner(mesh, pool, [&](std::uint32_t a, std::uint32_t b, std::uint32_t c,
-                                          std::uint32_t low, std::uint32_t high) {
-        const bool moves = in_field[a] || in_field[b] || in_field[c];
-        const bool near = in_normals[a] || in_normals[b] || in_normals[c];
-        if (!near) return;
-        const Vec3 rest = faceNormal(mesh.positions.data(), a, b, c);
-        if (!rest_everywhere) {
-          for (std::uint32_t corner : {a, b, c}) {
-            if (corner < low || corner >= high || rest_epoch[corner] == epoch) continue;
-            rest_epoch[corner] = epoch;
-            std::fill_n(&rest_normals[3 * std::size_t{corner}], 3, 0.0f);
-          }
-          addOwned(rest_normals.data(), nullptr, low, high, {a, b, c}, rest);
-        }
-        if (moves) {
-          addOwned(normals, nullptr, low, high, {a, b, c},
-                   sub(displacedFaceNormal(mesh.positions.data(), positions, a, b, c), rest));
-        }
-      });
+      forTrianglesByOwner(mesh, pool,
+                          [&](std::uint32_t a, std::uint32_t b, std::uint32_t c, std::uint32_t low,
+                              std::uint32_t high) {
+                            if (!(in_field[a] || in_field[b] || in_field[c])) return;
+                            for (std::uint32_t corner : {a, b, c}) {
+                              if (corner >= low && corner < high) in_normals[corner] = 1;
+                            }
+                          });
+      forTrianglesByOwner(
+          mesh, pool,
+          [&](std::uint32_t a, std::uint32_t b, std::uint32_t c, std::uint32_t low,
+              std::uint32_t high) {
+            const bool moves = in_field[a] || in_field[b] || in_field[c];
+            const bool near = in_normals[a] || in_normals[b] || in_normals[c];
+            if (!near) return;
+            const Vec3 rest = faceNormal(mesh.positions.data(), a, b, c);
+            if (!rest_everywhere) {
+              for (std::uint32_t corner : {a, b, c}) {
+                if (corner < low || corner >= high || rest_epoch[corner] == epoch) continue;
+                rest_epoch[corner] = epoch;
+                std::fill_n(&rest_normals[3 * std::size_t{corner}], 3, 0.0f);
+              }
+              addOwned(rest_normals.data(), nullptr, low, high, {a, b, c}, rest);
+            }
+            if (moves) {
+              addOwned(normals, nullptr, low, high, {a, b, c},
+                       sub(displacedFaceNormal(mesh.positions.data(), positions, a, b, c), rest));
+            }
+          });
       forChunks(pool, n, kGrain, [&](std::size_t first, std::size_t last) {
         for (std::size_t v = first; v < last; ++v) {
           if (!in_normals[v]) continue;
@@ -939,9 +1014,10 @@ double bendAngle(const BulgeField& field, const Pose& pose) {
   const Eigen::Matrix3d v = svd.matrixV();
   if ((u * v.transpose()).determinant() < 0) u.col(2) = -u.col(2);
   const Eigen::Matrix3d rotation = u * v.transpose();
-  const double sine2 = Eigen::Vector3d(rotation(2, 1) - rotation(1, 2), rotation(0, 2) - rotation(2, 0),
-                                       rotation(1, 0) - rotation(0, 1))
-                           .norm();
+  const double sine2 =
+      Eigen::Vector3d(rotation(2, 1) - rotation(1, 2), rotation(0, 2) - rotation(2, 0),
+                      rotation(1, 0) - rotation(0, 1))
+          .norm();
   return std::atan2(sine2, rotation.trace() - 1) * kDegrees;
 }
 
@@ -977,6 +1053,7 @@ FrameLayout frameLayout(const BoundMesh& bound) {
   layout.normals = data.normals.data();
   layout.joints = data.joints.data();
   layout.weights = data.weights.data();
+  layout.order = data.order.data();
   layout.field_floats = data.field_floats;
   layout.pieces = data.pieces;
   layout.field_refs = data.refs;
@@ -988,8 +1065,7 @@ namespace {
 bool frameArgumentsFit(const BoundMesh& bound, const Pose& pose, std::span<const float> amounts,
                        std::span<float> positions_out, std::span<float> normals_out) {
   return bound.valid() && pose.skinning.size() >= bound.joint_count &&
-         amounts.size() == bound.fields.size() &&
-         positions_out.size() == 3 * bound.vertex_count &&
+         amounts.size() == bound.fields.size() && positions_out.size() == 3 * bound.vertex_count &&
          (normals_out.empty() || normals_out.size() == 3 * bound.vertex_count);
 }
 
@@ -1001,7 +1077,10 @@ bool deformFrameWith(Kernel kernel, const BoundMesh& bound, const Pose& pose,
   if (!frameArgumentsFit(bound, pose, amounts, positions_out, normals_out)) return false;
   if (kernel == Kernel::kAuto) kernel = autoKernel();
   if (!kernelAvailable(kernel)) return false;
-  float* palette = scratch.palette(bound.joint_count);
+  // Unused slots name joint 0, so a skeleton without joints still needs one
+  // (zero) matrix for them.
+  float* palette = scratch.palette(std::max<std::size_t>(bound.joint_count, 1));
+  std::fill_n(palette, 16, 0.0f);
   for (std::size_t j = 0; j < bound.joint_count; ++j) {
     const Mat4& m = pose.skinning[j];
     for (std::size_t e = 0; e < 16; ++e) {
@@ -1021,9 +1100,8 @@ bool deformFrameWith(Kernel kernel, const BoundMesh& bound, const Pose& pose,
   return true;
 }
 
-bool deformFrameReference(const BoundMesh& bound, const Pose& pose,
-                          std::span<const float> amounts, std::span<float> positions_out,
-                          std::span<float> normals_out) {
+bool deformFrameReference(const BoundMesh& bound, const Pose& pose, std::span<const float> amounts,
+                          std::span<float> positions_out, std::span<float> normals_out) {
   if (!frameArgumentsFit(bound, pose, amounts, positions_out, normals_out)) return false;
   const BoundData& data = *bound.data;
   const auto influences = static_cast<std::size_t>(data.influences);
@@ -1041,8 +1119,8 @@ bool deformFrameReference(const BoundMesh& bound, const Pose& pose,
       Vec3 delta;
       if (store.compact) {
         const Vec3 axis = {store.axis[0], store.axis[1], store.axis[2]};
-        const Vec3 e = sub(load3(&data.positions[3 * i]), {store.origin[0], store.origin[1],
-                                                           store.origin[2]});
+        const Vec3 e =
+            sub(load3(&data.positions[3 * i]), {store.origin[0], store.origin[1], store.origin[2]});
         delta = add(scale(e, store.positions[2 * vertex]),
                     scale(axis, store.positions[2 * vertex + 1]));
       } else {

@@ -132,7 +132,7 @@ BULGEKIT_AVX2 inline void store3Avx2(float* at, __m128 v, bool last) {
 
 // compactDelta for one vertex in the low three lanes (the fourth is garbage).
 BULGEKIT_AVX2 inline __m128 compactDeltaAvx2(const FieldRef& ref, __m128 v,
-                                            const float* beta_gamma) {
+                                             const float* beta_gamma) {
   const __m128 e = _mm_sub_ps(v, _mm_setr_ps(ref.origin[0], ref.origin[1], ref.origin[2], 0.0f));
   const __m128 axis = _mm_setr_ps(ref.axis[0], ref.axis[1], ref.axis[2], 0.0f);
   return _mm_fmadd_ps(_mm_broadcast_ss(beta_gamma), e,
@@ -146,9 +146,9 @@ BULGEKIT_AVX2 inline __m128 normaliseAvx2(__m128 v) {
 }
 
 template <int kInfluences, bool kNormals>
-BULGEKIT_AVX2 void avx2Pieces(const FrameLayout& layout, const float* palette,
-                              const float* amounts, std::size_t first, std::size_t last,
-                              float* positions_out, float* normals_out) {
+BULGEKIT_AVX2 void avx2Pieces(const FrameLayout& layout, const float* palette, const float* amounts,
+                              std::size_t first, std::size_t last, float* positions_out,
+                              float* normals_out) {
   const __m256 ones = _mm256_set1_ps(1.0f);
   const __m256 zeros = _mm256_setzero_ps();
   for (std::size_t p = first; p < last; ++p) {
@@ -294,9 +294,9 @@ template <int kInfluences, bool kNormals>
 BULGEKIT_AVX512 inline void groupAvx512(const Avx512Constants& c, const float* palette,
                                         const std::uint16_t* joints, const float* weights,
                                         const float* positions, const float* normals,
-                                        const FieldRef* refs,
-                                        std::uint32_t refs_count, const float* amounts,
-                                        std::size_t k, std::size_t count, float* out, float* nout) {
+                                        const FieldRef* refs, std::uint32_t refs_count,
+                                        const float* amounts, std::size_t k, std::size_t count,
+                                        float* out, float* nout) {
   const auto mask = static_cast<__mmask16>((1u << (3 * count)) - 1);
   const auto pairs = static_cast<__mmask16>((1u << (2 * count)) - 1);
   __m512 v = _mm512_maskz_loadu_ps(mask, positions);
@@ -327,10 +327,9 @@ BULGEKIT_AVX512 inline void groupAvx512(const Avx512Constants& c, const float* p
                                   _mm512_mul_ps(m3, permute(c.spread[3], point)));
   _mm512_mask_storeu_ps(out, mask, permute(c.pack, result));
   if constexpr (kNormals) {
-    const __m512 normal = sumLanes4(_mm512_mul_ps(m0, permute(c.spread[0], n)),
-                                    _mm512_mul_ps(m1, permute(c.spread[1], n)),
-                                    _mm512_mul_ps(m2, permute(c.spread[2], n)),
-                                    _mm512_mul_ps(m3, permute(c.spread[3], n)));
+    const __m512 normal = sumLanes4(
+        _mm512_mul_ps(m0, permute(c.spread[0], n)), _mm512_mul_ps(m1, permute(c.spread[1], n)),
+        _mm512_mul_ps(m2, permute(c.spread[2], n)), _mm512_mul_ps(m3, permute(c.spread[3], n)));
     _mm512_mask_storeu_ps(nout, mask, permute(c.pack, normaliseAvx512(normal)));
   }
 }
@@ -346,8 +345,8 @@ BULGEKIT_AVX512 inline void groupAvx512(const Avx512Constants& c, const float* p
 // (plus lane shuffles) above.
 
 struct SoaConstants {
-  __m512i gather_ab[3];  // component c of vertices 0..10 from the first 32 floats
-  __m512i gather_c[3];   // ... completed from the last 16
+  __m512i gather_ab[3];   // component c of vertices 0..10 from the first 32 floats
+  __m512i gather_c[3];    // ... completed from the last 16
   __m512i scatter_xy[3];  // output block b: x and y lanes
   __m512i scatter_z[3];   // ... completed with z
   __m512i slots_01;       // weights: slots 0 and 1 of eight vertices
@@ -457,8 +456,8 @@ BULGEKIT_AVX512 inline Soa3 loadNormalsSoa(const SoaConstants& c, const float* a
 BULGEKIT_AVX512 inline Soa3 loadPositionsSoa(const SoaConstants& c, const float* at,
                                              const FieldRef* refs, std::uint32_t refs_count,
                                              const float* amounts, std::size_t k) {
-  const Soa3 rest = toSoa(c, _mm512_loadu_ps(at), _mm512_loadu_ps(at + 16),
-                          _mm512_loadu_ps(at + 32));
+  const Soa3 rest =
+      toSoa(c, _mm512_loadu_ps(at), _mm512_loadu_ps(at + 16), _mm512_loadu_ps(at + 32));
   Soa3 p = rest;
   for (std::uint32_t r = 0; r < refs_count; ++r) {
     const FieldRef& ref = refs[r];
@@ -503,10 +502,9 @@ BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palet
   const __m512 v = _mm512_permutex2var_ps(w0, c.slots_23, w1);
   const __m512 u2 = _mm512_permutex2var_ps(w2, c.slots_01, w3);
   const __m512 v2 = _mm512_permutex2var_ps(w2, c.slots_23, w3);
-  const __m512 slot[4] = {_mm512_permutex2var_ps(u, c.low_halves, u2),
-                          _mm512_permutex2var_ps(u, c.high_halves, u2),
-                          _mm512_permutex2var_ps(v, c.low_halves, v2),
-                          _mm512_permutex2var_ps(v, c.high_halves, v2)};
+  const __m512 slot[4] = {
+      _mm512_permutex2var_ps(u, c.low_halves, u2), _mm512_permutex2var_ps(u, c.high_halves, u2),
+      _mm512_permutex2var_ps(v, c.low_halves, v2), _mm512_permutex2var_ps(v, c.high_halves, v2)};
 
   const Soa3 p = loadPositionsSoa(c, positions, refs, refs_count, amounts, k);
   Soa3 o{};
@@ -515,10 +513,10 @@ BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palet
     // Row r of P_s · (x, y, z, 1), then weighted into the sum.
     __m512 row[3];
     for (int r = 0; r < 3; ++r) {
-      row[r] = _mm512_fmadd_ps(
-          _mm512_set1_ps(m[r]), p.x,
-          _mm512_fmadd_ps(_mm512_set1_ps(m[4 + r]), p.y,
-                          _mm512_fmadd_ps(_mm512_set1_ps(m[8 + r]), p.z, _mm512_set1_ps(m[12 + r]))));
+      row[r] = _mm512_fmadd_ps(_mm512_set1_ps(m[r]), p.x,
+                               _mm512_fmadd_ps(_mm512_set1_ps(m[4 + r]), p.y,
+                                               _mm512_fmadd_ps(_mm512_set1_ps(m[8 + r]), p.z,
+                                                               _mm512_set1_ps(m[12 + r]))));
     }
     if (s == 0) {
       o = {_mm512_mul_ps(slot[0], row[0]), _mm512_mul_ps(slot[0], row[1]),
@@ -537,9 +535,9 @@ BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palet
       const float* m = palette + 16 * std::size_t{joints[s]};
       __m512 row[3];
       for (int r = 0; r < 3; ++r) {
-        row[r] = _mm512_fmadd_ps(
-            _mm512_set1_ps(m[r]), n.x,
-            _mm512_fmadd_ps(_mm512_set1_ps(m[4 + r]), n.y, _mm512_mul_ps(_mm512_set1_ps(m[8 + r]), n.z)));
+        row[r] = _mm512_fmadd_ps(_mm512_set1_ps(m[r]), n.x,
+                                 _mm512_fmadd_ps(_mm512_set1_ps(m[4 + r]), n.y,
+                                                 _mm512_mul_ps(_mm512_set1_ps(m[8 + r]), n.z)));
       }
       if (s == 0) {
         q = {_mm512_mul_ps(slot[0], row[0]), _mm512_mul_ps(slot[0], row[1]),
@@ -552,9 +550,9 @@ BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palet
     const __m512 length2 =
         _mm512_fmadd_ps(q.x, q.x, _mm512_fmadd_ps(q.y, q.y, _mm512_mul_ps(q.z, q.z)));
     const __m512 inverse = inverseSqrtAvx512(length2);
-    storeAos(c, {_mm512_mul_ps(q.x, inverse), _mm512_mul_ps(q.y, inverse),
-                 _mm512_mul_ps(q.z, inverse)},
-             nout);
+    storeAos(
+        c, {_mm512_mul_ps(q.x, inverse), _mm512_mul_ps(q.y, inverse), _mm512_mul_ps(q.z, inverse)},
+        nout);
   }
 }
 
@@ -577,15 +575,15 @@ BULGEKIT_AVX512 void avx512Pieces(const FrameLayout& layout, const float* palett
     auto group4 = [&](std::size_t k) BULGEKIT_AVX512 {
       groupAvx512<kInfluences, kNormals>(c, palette, joints + k * kInfluences,
                                          weights + k * kInfluences, positions + 3 * k,
-                                         normals + 3 * k, refs, piece.refs_count, amounts,
-                                         k, 4, out + 3 * k, kNormals ? nout + 3 * k : nullptr);
+                                         normals + 3 * k, refs, piece.refs_count, amounts, k, 4,
+                                         out + 3 * k, kNormals ? nout + 3 * k : nullptr);
     };
     std::size_t k = 0;
     while (k + 16 <= count) {
       if (kInfluences == 4 && sameJoints16(joints + k * kInfluences)) {
         soaGroup16<kNormals>(soa, palette, joints + k * kInfluences, weights + k * kInfluences,
-                             positions + 3 * k, normals + 3 * k, refs, piece.refs_count, amounts,
-                             k, out + 3 * k, kNormals ? nout + 3 * k : nullptr);
+                             positions + 3 * k, normals + 3 * k, refs, piece.refs_count, amounts, k,
+                             out + 3 * k, kNormals ? nout + 3 * k : nullptr);
       } else {
         for (std::size_t g = 0; g < 16; g += 4) group4(k + g);
       }
@@ -598,19 +596,20 @@ BULGEKIT_AVX512 void avx512Pieces(const FrameLayout& layout, const float* palett
       const std::size_t rest = count - k;
       std::uint16_t tail_joints[4 * kInfluences] = {};
       float tail_weights[4 * kInfluences] = {};
-      std::memcpy(tail_joints, joints + k * kInfluences, rest * kInfluences * sizeof(std::uint16_t));
+      std::memcpy(tail_joints, joints + k * kInfluences,
+                  rest * kInfluences * sizeof(std::uint16_t));
       std::memcpy(tail_weights, weights + k * kInfluences, rest * kInfluences * sizeof(float));
       groupAvx512<kInfluences, kNormals>(c, palette, tail_joints, tail_weights, positions + 3 * k,
-                                         normals + 3 * k, refs, piece.refs_count, amounts,
-                                         k, rest, out + 3 * k, kNormals ? nout + 3 * k : nullptr);
+                                         normals + 3 * k, refs, piece.refs_count, amounts, k, rest,
+                                         out + 3 * k, kNormals ? nout + 3 * k : nullptr);
     }
   }
 }
 
 #endif  // x86
 
-using PiecesFn = void (*)(const FrameLayout&, const float*, const float*, std::size_t,
-                          std::size_t, float*, float*);
+using PiecesFn = void (*)(const FrameLayout&, const float*, const float*, std::size_t, std::size_t,
+                          float*, float*);
 
 template <template <int, bool> class Family>
 PiecesFn choose(int influences, bool normals) {
@@ -664,9 +663,8 @@ Kernel autoKernel() {
   return chosen;
 }
 
-void runKernel(Kernel kernel, const FrameLayout& layout, const float* palette,
-               const float* amounts, std::size_t first, std::size_t last, float* positions_out,
-               float* normals_out) {
+void runKernel(Kernel kernel, const FrameLayout& layout, const float* palette, const float* amounts,
+               std::size_t first, std::size_t last, float* positions_out, float* normals_out) {
   const bool normals = normals_out != nullptr;
   PiecesFn fn = choose<ScalarFamily>(layout.influences, normals);
 #ifdef BULGEKIT_X86

@@ -61,14 +61,16 @@ DemoResult runDemo(const std::filesystem::path& dir) {
   std::error_code ec;
   std::filesystem::create_directories(out, ec);
   if (ec) {
-    result.diagnostics.push_back(error(fmt::format("cannot create '{}': {}", out.string(), ec.message())));
+    result.diagnostics.push_back(
+        error(fmt::format("cannot create '{}': {}", out.string(), ec.message())));
     return result;
   }
 
   // The pose of fullest bend: the keyframe where the bulge amount peaks.
   ThreadPool pool;
   CharacterBind bind = bindCharacter(scene, catalogue, &pool);
-  result.diagnostics.insert(result.diagnostics.end(), bind.diagnostics.begin(), bind.diagnostics.end());
+  result.diagnostics.insert(result.diagnostics.end(), bind.diagnostics.begin(),
+                            bind.diagnostics.end());
   if (!bind.ok()) return result;
   const std::vector<AnimationInfo> infos = animations(scene);
   double full_time = 0;
@@ -88,7 +90,8 @@ DemoResult runDemo(const std::filesystem::path& dir) {
     const auto& b = skinned.primitives[p].positions;
     for (std::size_t i = 0; i + 2 < a.size(); i += 3) {
       const double dx = a[i] - b[i], dy = a[i + 1] - b[i + 1], dz = a[i + 2] - b[i + 2];
-      result.max_displacement = std::max(result.max_displacement, std::sqrt(dx * dx + dy * dy + dz * dz));
+      result.max_displacement =
+          std::max(result.max_displacement, std::sqrt(dx * dx + dy * dy + dz * dz));
     }
   }
   result.deformed = out / "arm_full_bend.obj";
@@ -106,7 +109,8 @@ DemoResult runDemo(const std::filesystem::path& dir) {
   }
   result.plot = out / "biceps_plot.png";
   if (std::string failure = writeFileAtomically(
-          result.plot.string(), std::string_view(reinterpret_cast<const char*>(plot.bytes.data()), plot.bytes.size()));
+          result.plot.string(),
+          std::string_view(reinterpret_cast<const char*>(plot.bytes.data()), plot.bytes.size()));
       !failure.empty()) {
     result.diagnostics.push_back(error(failure));
     return result;
@@ -115,11 +119,13 @@ DemoResult runDemo(const std::filesystem::path& dir) {
   SceneRenderOptions picture;
   picture.animation = 0;
   picture.time = full_time;
-  picture.view = View::kTop;  // the elbow folds in the horizontal plane: the bulge shows in silhouette
+  picture.view =
+      View::kTop;  // the elbow folds in the horizontal plane: the bulge shows in silhouette
   picture.compare = true;
   picture.title = "Biceps bulge at full bend";
   const SceneRenderResult render = renderScene(scene, catalogue, picture);
-  result.diagnostics.insert(result.diagnostics.end(), render.diagnostics.begin(), render.diagnostics.end());
+  result.diagnostics.insert(result.diagnostics.end(), render.diagnostics.begin(),
+                            render.diagnostics.end());
   if (!render.ok()) return result;
   result.render = out / "arm_compare.png";
   if (std::string failure = writeFileAtomically(
@@ -133,7 +139,8 @@ DemoResult runDemo(const std::filesystem::path& dir) {
 
   SceneDocument baked = scene;
   BakeResult bake = bakeCharacter(baked, catalogue);
-  result.diagnostics.insert(result.diagnostics.end(), bake.diagnostics.begin(), bake.diagnostics.end());
+  result.diagnostics.insert(result.diagnostics.end(), bake.diagnostics.begin(),
+                            bake.diagnostics.end());
   if (!bake.ok()) return result;
   result.baked = out / "arm_bulged.glb";
   if (std::optional<Diagnostic> failure = saveScene(baked, result.baked)) {

@@ -15,7 +15,9 @@ namespace bulgekit {
 
 namespace {
 
-std::string systemError(int error) { return std::strerror(error); }
+std::string systemError(int error) {
+  return std::strerror(error);
+}
 
 // Writes all of `data` to `fd`, retrying short writes; returns errno or 0.
 int writeAll(int fd, std::string_view data) {

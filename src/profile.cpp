@@ -71,8 +71,8 @@ double hermite(double x0, double x1, double y0, double y1, double m0, double m1,
   const double h = x1 - x0;
   const double t = (at - x0) / h;
   const double u = 1 - t;
-  const double value = (1 + 2 * t) * u * u * y0 + t * u * u * h * m0 + t * t * (3 - 2 * t) * y1 -
-                       t * t * u * h * m1;
+  const double value =
+      (1 + 2 * t) * u * u * y0 + t * u * u * h * m0 + t * t * (3 - 2 * t) * y1 - t * t * u * h * m1;
   // Exact arithmetic keeps the piece within its end values; the clamp keeps
   // rounding from stepping one ulp outside them.
   return std::clamp(value, std::min(y0, y1), std::max(y0, y1));
@@ -197,8 +197,7 @@ CompiledDefinition compileDefinition(const Definition& definition) {
   return compiled;
 }
 
-ShapeSample sampleDefinition(const CompiledDefinition& definition, double p,
-                             double theta_degrees) {
+ShapeSample sampleDefinition(const CompiledDefinition& definition, double p, double theta_degrees) {
   const std::vector<SectionProfile>& sections = definition.sections;
   if (sections.empty()) return {};
   if (sections.size() == 1) return sampleSection(sections.front(), p);

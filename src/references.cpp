@@ -19,7 +19,8 @@ bool isSceneFile(const std::filesystem::path& path) {
 std::vector<std::filesystem::path> sceneFiles(const std::filesystem::path& wire_dir) {
   std::vector<std::filesystem::path> files;
   std::error_code ec;
-  for (std::filesystem::directory_iterator it(wire_dir, ec), end; !ec && it != end; it.increment(ec)) {
+  for (std::filesystem::directory_iterator it(wire_dir, ec), end; !ec && it != end;
+       it.increment(ec)) {
     if (it->is_regular_file(ec) && isSceneFile(it->path())) files.push_back(it->path());
   }
   std::sort(files.begin(), files.end());

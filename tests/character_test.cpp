@@ -36,8 +36,8 @@ SceneDocument bulgedArm(std::int32_t code = 2) {
 
 // Linear blend skinning written out plainly, in double precision, from the
 // glTF side of things: what a viewer does with a baked file.
-std::vector<double> viewerPositions(const SceneDocument& baked, std::size_t primitive, int animation,
-                                    double time) {
+std::vector<double> viewerPositions(const SceneDocument& baked, std::size_t primitive,
+                                    int animation, double time) {
   const SkinnedPrimitive& source = skinnedPrimitives(baked)[primitive];
   const std::vector<MorphTarget> targets = readMorphTargets(baked, primitive);
   const std::vector<double> weights = morphWeightsAt(baked, source.node, animation, time);
@@ -112,7 +112,8 @@ TEST(Character, BakeAgreesWithDeformAtEveryKeyframe) {
     const std::vector<double> viewer = viewerPositions(baked, 0, 0, t);
     const std::vector<double> skinning_only = [&] {
       CharacterPose p = deformCharacterWithAmount(bind.character, 0, t, 0.0f, pool);
-      return std::vector<double>(p.primitives[0].positions.begin(), p.primitives[0].positions.end());
+      return std::vector<double>(p.primitives[0].positions.begin(),
+                                 p.primitives[0].positions.end());
     }();
     for (std::size_t i = 0; i < viewer.size(); ++i) {
       ASSERT_NEAR(ours.primitives[0].positions[i], viewer[i], 1e-5) << "t=" << t << " i=" << i;
@@ -184,7 +185,8 @@ TEST(Character, RealCharacterBakesAndValidates) {
       << "assimp-testmodels is not installed (scripts/setup.sh installs it)";
   const auto dir = makeScratchDir("character_real");
   const auto converted = dir / "BCN_Epileptic.glb";
-  const auto convert = runCommand("assimp export " + source.string() + " " + converted.string() + " -fglb2");
+  const auto convert =
+      runCommand("assimp export " + source.string() + " " + converted.string() + " -fglb2");
   ASSERT_EQ(convert.exit_code, 0) << convert.out << convert.err;
 
   SceneLoadResult loaded = loadScene(converted);
@@ -222,14 +224,17 @@ TEST(Character, RealCharacterBakesAndValidates) {
       const double bound = field.factor * field.length * reachOf(*definition);
       double largest = 0;
       for (std::size_t i = 0; i + 2 < field.position_deltas.size(); i += 3) {
-        largest = std::max(largest, std::hypot(field.position_deltas[i], field.position_deltas[i + 1],
-                                                field.position_deltas[i + 2]) * field.factor);
+        largest =
+            std::max(largest, std::hypot(field.position_deltas[i], field.position_deltas[i + 1],
+                                         field.position_deltas[i + 2]) *
+                                  field.factor);
       }
       const std::string& joint = joints[field.joint].name;
       EXPECT_LE(largest, bound * (1 + 1e-5)) << joint;
       if (definition->code == 1) {  // the Uniform Ring has x == p: only y moves a vertex
         double max_y = 0;
-        for (const Keypoint& k : definition->sections[0].keypoints) max_y = std::max(max_y, std::fabs(k.y));
+        for (const Keypoint& k : definition->sections[0].keypoints)
+          max_y = std::max(max_y, std::fabs(k.y));
         EXPECT_LE(largest, field.factor * field.length * max_y * (1 + 1e-5)) << joint;
       }
       largest_by_joint[joint] = std::max(largest_by_joint[joint], largest);

@@ -16,15 +16,27 @@
 
 namespace bulgekit::fixtures {
 
-inline Vec3 operator+(const Vec3& a, const Vec3& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
-inline Vec3 operator-(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-inline Vec3 operator*(double s, const Vec3& a) { return {s * a[0], s * a[1], s * a[2]}; }
-inline double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+inline Vec3 operator+(const Vec3& a, const Vec3& b) {
+  return {a[0] + b[0], a[1] + b[1], a[2] + b[2]};
+}
+inline Vec3 operator-(const Vec3& a, const Vec3& b) {
+  return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+}
+inline Vec3 operator*(double s, const Vec3& a) {
+  return {s * a[0], s * a[1], s * a[2]};
+}
+inline double dot(const Vec3& a, const Vec3& b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 inline Vec3 cross(const Vec3& a, const Vec3& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
 }
-inline double length(const Vec3& a) { return std::sqrt(dot(a, a)); }
-inline Vec3 normalized(const Vec3& a) { return (1 / length(a)) * a; }
+inline double length(const Vec3& a) {
+  return std::sqrt(dot(a, a));
+}
+inline Vec3 normalized(const Vec3& a) {
+  return (1 / length(a)) * a;
+}
 
 inline Mat4 multiply(const Mat4& a, const Mat4& b) {
   Mat4 m{};
@@ -116,14 +128,14 @@ inline std::vector<JointFrame> straightFrames(int count, const Vec3& origin, con
 }
 
 struct Cylinder {
-  Vec3 origin{};           // bone start
-  Vec3 axis{0, 1, 0};      // unit
+  Vec3 origin{};            // bone start
+  Vec3 axis{0, 1, 0};       // unit
   Vec3 reference{0, 0, 1};  // unit, perpendicular to axis: where the ring angle is 0
   double bone_length = 1;
   double radius = 0.25;
   std::vector<double> rings;  // p of each ring
-  int segments = 16;          // vertices per ring, the first at angle 0, counter-clockwise about axis
-  int joint = 0;              // every vertex weighs 1 on this joint
+  int segments = 16;  // vertices per ring, the first at angle 0, counter-clockwise about axis
+  int joint = 0;      // every vertex weighs 1 on this joint
 };
 
 inline Vec3 ringPoint(const Cylinder& c, double p, double degrees) {
@@ -157,7 +169,8 @@ inline SkinnedMesh cylinderMesh(const Cylinder& c) {
     for (std::uint32_t s = 0; s < segments; ++s) {
       const std::uint32_t a = r * segments + s;
       const std::uint32_t b2 = r * segments + (s + 1) % segments;
-      mesh.indices.insert(mesh.indices.end(), {a, b2, a + segments, b2, b2 + segments, a + segments});
+      mesh.indices.insert(mesh.indices.end(),
+                          {a, b2, a + segments, b2, b2 + segments, a + segments});
     }
   }
   return mesh;
@@ -178,7 +191,9 @@ inline Catalogue catalogueOf(std::vector<Definition> definitions) {
 }
 
 // The identity pose for `joints` joints.
-inline Pose bindPose(std::size_t joints) { return Pose{std::vector<Mat4>(joints, kIdentity)}; }
+inline Pose bindPose(std::size_t joints) {
+  return Pose{std::vector<Mat4>(joints, kIdentity)};
+}
 
 // A mesh of `vertices` random points around a chain of `joints` joints
 // `spacing` apart along +Y, `influences` random influences each on nearby
@@ -188,29 +203,29 @@ inline Pose bindPose(std::size_t joints) { return Pose{std::vector<Mat4>(joints,
 // `banded`, every vertex weighs on the joints before, at and after its own
 // (so long runs of vertices share their joints) instead of random ones.
 inline SkinnedMesh randomChainMesh(std::size_t vertices, int joints, int influences,
-                                   std::uint32_t seed, bool sorted = false,
-                                   double spacing = 0.25, bool banded = false) {
+                                   std::uint32_t seed, bool sorted = false, double spacing = 0.25,
+                                   bool banded = false) {
   std::mt19937 random(seed);
   std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
   std::uniform_real_distribution<float> along(0.0f, static_cast<float>(joints));
   SkinnedMesh mesh;
   mesh.influences = influences;
   for (std::size_t v = 0; v < vertices; ++v) {
-    const float y = sorted ? static_cast<float>(joints) * static_cast<float>(v) /
-                                 static_cast<float>(vertices)
-                           : along(random);
+    const float y =
+        sorted ? static_cast<float>(joints) * static_cast<float>(v) / static_cast<float>(vertices)
+               : along(random);
     // Banded meshes keep away from the bones' axis (so that their fields
     // are stored compact); the others come near it too (so that some are not).
     const float angle = 3.14159265f * unit(random);
     const float radius = banded ? 0.075f + 0.025f * unit(random) : 0.1f * std::abs(unit(random));
-    mesh.positions.insert(mesh.positions.end(), {radius * std::cos(angle),
-                                                 static_cast<float>(y * spacing),
-                                                 radius * std::sin(angle)});
+    mesh.positions.insert(
+        mesh.positions.end(),
+        {radius * std::cos(angle), static_cast<float>(y * spacing), radius * std::sin(angle)});
     Vec3 n = {unit(random), unit(random), unit(random)};
     if (length(n) < 1e-3) n = {1, 0, 0};
     n = normalized(n);
-    mesh.normals.insert(mesh.normals.end(),
-                        {static_cast<float>(n[0]), static_cast<float>(n[1]), static_cast<float>(n[2])});
+    mesh.normals.insert(mesh.normals.end(), {static_cast<float>(n[0]), static_cast<float>(n[1]),
+                                             static_cast<float>(n[2])});
     const int home = std::min(joints - 1, static_cast<int>(y));
     float total = 0;
     std::vector<float> w(static_cast<std::size_t>(influences));
@@ -219,7 +234,8 @@ inline SkinnedMesh randomChainMesh(std::size_t vertices, int joints, int influen
       const int joint = std::clamp(home + offset, 0, joints - 1);
       mesh.joints.push_back(static_cast<std::uint16_t>(joint));
       // Some slots unused (weight 0), as exporters write them.
-      w[static_cast<std::size_t>(s)] = (s > 0 && !banded && random() % 4 == 0) ? 0.0f : 0.1f + (unit(random) + 1);
+      w[static_cast<std::size_t>(s)] =
+          (s > 0 && !banded && random() % 4 == 0) ? 0.0f : 0.1f + (unit(random) + 1);
       total += w[static_cast<std::size_t>(s)];
     }
     for (float x : w) mesh.weights.push_back(x / total);

@@ -82,8 +82,8 @@ Frame deform(const BoundMesh& bound, const Pose& pose, unsigned threads = 1,
   Frame frame;
   frame.positions.resize(3 * bound.vertex_count);
   frame.normals.resize(3 * bound.vertex_count);
-  EXPECT_TRUE(detail::deformFrameWith(kernel, bound, pose, amounts, frame.positions,
-                                      frame.normals, pool, scratch));
+  EXPECT_TRUE(detail::deformFrameWith(kernel, bound, pose, amounts, frame.positions, frame.normals,
+                                      pool, scratch));
   return frame;
 }
 
@@ -137,8 +137,8 @@ TEST(Deformer, MovesAlongTheBoneWhereXDiffersFromP) {
   Arm arm;
   arm.skeleton.joints[0].bulge = bulge(7, 0.5);
   const SkinnedMesh mesh = cylinderMesh(arm.cylinder({0, 0.5, 1}));
-  const BindResult bound =
-      bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0}, {0.5, 0.6, 0.1}, {1, 1, 0}})}));
+  const BindResult bound = bindOk(
+      arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0}, {0.5, 0.6, 0.1}, {1, 1, 0}})}));
   const Frame frame = deform(bound.bound, arm.bent(90));
   for (std::size_t v = 0; v < mesh.vertexCount(); ++v) {
     const Vec3 rest = vertex(mesh.positions, v);
@@ -151,8 +151,8 @@ TEST(Deformer, MovesAlongTheBoneWhereXDiffersFromP) {
 
 // Sections at 90 (y = 0.3) and 270 (y = 0): only the side at θ = 90 swells.
 Definition sideways() {
-  return Definition{"side", 9,
-                    {section(90, {{0, 0, 0.3}, {1, 1, 0.3}}), section(270, {{0, 0, 0}, {1, 1, 0}})}};
+  return Definition{
+      "side", 9, {section(90, {{0, 0, 0.3}, {1, 1, 0.3}}), section(270, {{0, 0, 0}, {1, 1, 0}})}};
 }
 
 TEST(Deformer, ThetaIsMeasuredFromTheJointsLocalZAndMirrorSwapsSides) {
@@ -170,7 +170,8 @@ TEST(Deformer, ThetaIsMeasuredFromTheJointsLocalZAndMirrorSwapsSides) {
     const double expected_y[4] = {0.15, mirror ? 0.0 : 0.3, 0.15, mirror ? 0.3 : 0.0};
     for (std::size_t v = 0; v < 4; ++v) {
       const Vec3 rest = vertex(mesh.positions, v);
-      expectNear(vertex(frame.positions, v), rest + (expected_y[v] * 2.0) * radial(arm, rest).first);
+      expectNear(vertex(frame.positions, v),
+                 rest + (expected_y[v] * 2.0) * radial(arm, rest).first);
     }
   }
 }
@@ -190,8 +191,8 @@ TEST(Deformer, ThetaIsMeasuredFromLocalXWhereLocalZRunsAlongTheBone) {
   c.rings = {0.5};
   c.segments = 4;
   const SkinnedMesh mesh = cylinderMesh(c);
-  const Definition front{"front", 9,
-                         {section(0, {{0, 0, 0.3}, {1, 1, 0.3}}), section(180, {{0, 0, 0}, {1, 1, 0}})}};
+  const Definition front{
+      "front", 9, {section(0, {{0, 0, 0.3}, {1, 1, 0.3}}), section(180, {{0, 0, 0}, {1, 1, 0}})}};
   const BindResult bound = bindOk(skeleton, mesh, catalogueOf({front}));
   expectNear(bound.bound.fields[0].reference, x, 1e-12);
   const Frame frame = deform(bound.bound, bindPose(2));
@@ -203,7 +204,8 @@ TEST(Deformer, BindPoseDeformsToNothing) {
   Arm arm;
   arm.skeleton.joints[0].bulge = bulge(5, 3.0);
   const SkinnedMesh mesh = cylinderMesh(arm.cylinder({0, 0.3, 0.6, 1}));
-  const Definition generic{"Generic", 5,
+  const Definition generic{"Generic",
+                           5,
                            {section(0, {{0, 0, 0.008335}, {0.5, 0.5, 0.25}, {1, 1, 0}}),
                             section(180, {{0, 0, 0}, {1, 1, 0}})}};
   const BindResult bound = bindOk(arm.skeleton, mesh, catalogueOf({generic}));
@@ -227,8 +229,8 @@ TEST(Deformer, AmountIsTheBendOverTheBulgeAngleClamped) {
   EXPECT_DOUBLE_EQ(bulgeAmount(120, 0.5, 0), 0.5);
 
   const std::vector<Keypoint> keypoints = {{0, 0, 0.2}, {1, 1, 0.2}};
-  for (const auto& [bend, angle, expected] : {std::tuple{30.0, 90.0, 1.0 / 3}, {120.0, 90.0, 1.0},
-                                              {0.0, 0.0, 1.0}, {45.0, 0.0, 1.0}}) {
+  for (const auto& [bend, angle, expected] :
+       {std::tuple{30.0, 90.0, 1.0 / 3}, {120.0, 90.0, 1.0}, {0.0, 0.0, 1.0}, {45.0, 0.0, 1.0}}) {
     Arm arm;
     arm.skeleton.joints[0].bulge = bulge(7, 1.0, angle);
     const SkinnedMesh mesh = cylinderMesh(arm.cylinder({0.5}));
@@ -288,10 +290,12 @@ TEST(Deformer, SeveralBulgedJointsAdd) {
     mesh.weights[4 * v] = w;
     mesh.weights[4 * v + 1] = 1 - w;
   }
-  const Catalogue catalogue = catalogueOf(
-      {oneSection({{0, 0, 0.1}, {0.5, 0.7, 0.3}, {1, 1, 0.05}}, 1),
-       Definition{"two", 2,
-                  {section(0, {{0, 0, 0.2}, {1, 1.1, 0.0}}), section(120, {{0, 0.1, 0}, {1, 1, 0.4}})}}});
+  const Catalogue catalogue =
+      catalogueOf({oneSection({{0, 0, 0.1}, {0.5, 0.7, 0.3}, {1, 1, 0.05}}, 1),
+                   Definition{"two",
+                              2,
+                              {section(0, {{0, 0, 0.2}, {1, 1.1, 0.0}}),
+                               section(120, {{0, 0.1, 0}, {1, 1, 0.4}})}}});
   auto bindWith = [&](bool first, bool second) {
     Skeleton skeleton = chain(frames);
     if (first) skeleton.joints[0].bulge = bulge(1, 0.7, 0.0);
@@ -309,16 +313,16 @@ TEST(Deformer, SeveralBulgedJointsAdd) {
   }
   // A field's normal deltas do not depend on the other fields bound with it.
   const BindResult with_both = bindWith(true, true);
-  EXPECT_EQ(with_both.bound.fields[0].normal_deltas, bindWith(true, false).bound.fields[0].normal_deltas);
-  EXPECT_EQ(with_both.bound.fields[1].normal_deltas, bindWith(false, true).bound.fields[0].normal_deltas);
+  EXPECT_EQ(with_both.bound.fields[0].normal_deltas,
+            bindWith(true, false).bound.fields[0].normal_deltas);
+  EXPECT_EQ(with_both.bound.fields[1].normal_deltas,
+            bindWith(false, true).bound.fields[0].normal_deltas);
   // And each is the definition: a vertex of ring 0 (p = 0.2 on j0's bone) moves
   // by w · L · out(0.2) · factor outward and w · L · along(0.2) · factor along.
-  const ShapeSample shape =
-      sampleDefinition(catalogue.definitions[0], 0.2, 0.0);
+  const ShapeSample shape = sampleDefinition(catalogue.definitions[0], 0.2, 0.0);
   const double w = mesh.weights[0];
   expectNear(vertex(only0.positions, 0),
-             vertex(mesh.positions, 0) +
-                 Vec3{0, w * 0.7 * shape.along, w * 0.7 * shape.out});
+             vertex(mesh.positions, 0) + Vec3{0, w * 0.7 * shape.along, w * 0.7 * shape.out});
 }
 
 TEST(Deformer, VertexOnTheAxisMovesOnlyAlongIt) {
@@ -332,8 +336,8 @@ TEST(Deformer, VertexOnTheAxisMovesOnlyAlongIt) {
     mesh.joints.insert(mesh.joints.end(), {0, 0, 0, 0});
     mesh.weights.insert(mesh.weights.end(), {1, 0, 0, 0});
   }
-  const BindResult bound =
-      bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0.1, 0.2}, {0.5, 0.7, 0.3}, {1, 1, 0}})}));
+  const BindResult bound = bindOk(
+      arm.skeleton, mesh, catalogueOf({oneSection({{0, 0.1, 0.2}, {0.5, 0.7, 0.3}, {1, 1, 0}})}));
   const Frame frame = deform(bound.bound, bindPose(3));
   expectNear(vertex(frame.positions, 8), vertex(mesh.positions, 8) + (0.2 * 2.0) * arm.axis);
   expectNear(vertex(frame.positions, 9), vertex(mesh.positions, 9) + (0.1 * 2.0) * arm.axis);
@@ -346,7 +350,8 @@ TEST(Deformer, BendIsTheSwingOfTheDriversBoneRelativeToItsParent) {
   Arm arm;
   arm.skeleton.joints[0].bulge = bulge(7);
   const SkinnedMesh mesh = cylinderMesh(arm.cylinder({0.5}));
-  const BindResult bound = bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0.1}, {1, 1, 0}})}));
+  const BindResult bound =
+      bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0.1}, {1, 1, 0}})}));
   const BulgeField& field = bound.bound.fields[0];
   EXPECT_EQ(field.driver, 1);
   EXPECT_EQ(field.driver_parent, 0);
@@ -375,7 +380,8 @@ TEST(Deformer, BendOfADriverWithoutChildIsItsWholeRotation) {
   arm.skeleton.joints[0].bulge = bulge(7);
   arm.skeleton.joints[0].bulge->driver = "j2";
   const SkinnedMesh mesh = cylinderMesh(arm.cylinder({0.5}));
-  const BindResult bound = bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0.1}, {1, 1, 0}})}));
+  const BindResult bound =
+      bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0.1}, {1, 1, 0}})}));
   const BulgeField& field = bound.bound.fields[0];
   EXPECT_EQ(field.driver, 2);
   EXPECT_EQ(field.driver_parent, 1);
@@ -426,7 +432,8 @@ TEST(Deformer, FaultyJointsAreReportedByNameAndTheRestBound) {
   ASSERT_EQ(messages.size(), 4u);
   EXPECT_EQ(messages[0], "joint 'upperarm_l' references bulge code 42, which the catalogue lacks");
   EXPECT_EQ(result.diagnostics[0].code, 42);
-  EXPECT_EQ(messages[1], "joint 'forearm' names driver 'elbow_l', which is not a joint of the skin");
+  EXPECT_EQ(messages[1],
+            "joint 'forearm' names driver 'elbow_l', which is not a joint of the skin");
   EXPECT_EQ(messages[2],
             "joint 'tip' has a bone of zero length: its child 'tip2' sits on it in the bind pose");
   EXPECT_EQ(messages[3], "joint 'tip2' has a bulge but no child joint, so its bone has no end");
@@ -459,7 +466,8 @@ TEST(Deformer, FieldsAreExportedInOriginalOrder) {
   arm.skeleton.joints[0].bulge->driver = "j2";
   // Constant out along p: the tube just widens, so the normals stay radial.
   const SkinnedMesh mesh = cylinderMesh(arm.cylinder({-0.5, 0, 0.25, 0.5, 0.75, 1, 1.5}, 32));
-  const BindResult bound = bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0.1}, {1, 1, 0.1}})}));
+  const BindResult bound =
+      bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0.1}, {1, 1, 0.1}})}));
   const BulgeField& field = bound.bound.fields[0];
   EXPECT_EQ(field.joint, 0);
   EXPECT_EQ(field.child, 1);
@@ -484,8 +492,8 @@ TEST(Deformer, FieldsAreExportedInOriginalOrder) {
   }
   BindOptions options;
   options.dense_fields = false;
-  const BindResult sparse = bindMesh(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0.1}, {1, 1, 0.1}})}),
-                                     options);
+  const BindResult sparse =
+      bindMesh(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0.1}, {1, 1, 0.1}})}), options);
   EXPECT_TRUE(sparse.bound.fields[0].position_deltas.empty());
   EXPECT_EQ(sparse.bound.fields[0].max_delta, field.max_delta);
 }
@@ -495,7 +503,8 @@ TEST(Deformer, NormalDeltasFollowTheSwelling) {
   Arm arm;
   arm.skeleton.joints[0].bulge = bulge(7, 1.0, 0.0);
   const SkinnedMesh mesh = cylinderMesh(arm.cylinder({0, 0.2, 0.4, 0.6, 0.8, 1}, 32));
-  const BindResult bound = bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0}, {1, 1, 0.2}})}));
+  const BindResult bound =
+      bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0}, {1, 1, 0.2}})}));
   const Frame frame = deform(bound.bound, bindPose(3));
   for (std::size_t v = 32; v < 5 * 32; ++v) {
     const Vec3 n = vertex(frame.normals, v);
@@ -518,24 +527,37 @@ TEST(Deformer, AMeshWithoutNormalsGetsAreaWeightedOnes) {
   for (std::size_t t = 0; t < mesh.indices.size(); t += 3) {
     const std::uint32_t* corner = &mesh.indices[t];
     const Vec3 a = vertex(mesh.positions, corner[0]);
-    const Vec3 n = cross(vertex(mesh.positions, corner[1]) - a, vertex(mesh.positions, corner[2]) - a);
+    const Vec3 n =
+        cross(vertex(mesh.positions, corner[1]) - a, vertex(mesh.positions, corner[2]) - a);
     for (int k = 0; k < 3; ++k) sums[corner[k]] = sums[corner[k]] + n;
   }
-  const BindResult bound = bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0.1}, {1, 1, 0.1}})}));
+  const BindResult bound =
+      bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0.1}, {1, 1, 0.1}})}));
   // A bulge that is always full but widens the tube uniformly: its normals
   // are the rest ones, and those are the computed ones.
   const Frame frame = deform(bound.bound, bindPose(3));
   for (std::size_t v = 0; v < sums.size(); ++v) {
     expectNear(vertex(frame.normals, v), normalized(sums[v]));
   }
-  // Without triangles there is nothing to take normals from: they stay zero.
+  // Without indices, each three vertices are a triangle of their own: each
+  // vertex gets its triangle's normal.
   mesh.indices.clear();
-  mesh.positions.resize(3 * 96);  // whole triangles
+  mesh.positions.resize(3 * 96);
   mesh.joints.resize(4 * 96);
   mesh.weights.resize(4 * 96);
-  const BindResult loose = bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0.1}, {1, 1, 0.1}})}));
+  const BindResult loose =
+      bindOk(arm.skeleton, mesh, catalogueOf({oneSection({{0, 0, 0.1}, {1, 1, 0.1}})}));
   const Frame loose_frame = deform(loose.bound, bindPose(3));
-  EXPECT_NE(std::count(loose_frame.normals.begin(), loose_frame.normals.end(), 0.0f), 0);
+  for (std::size_t v = 0; v < 96; ++v) {
+    const std::size_t first = v - v % 3;
+    const Vec3 a = vertex(mesh.positions, first);
+    const Vec3 n =
+        cross(vertex(mesh.positions, first + 1) - a, vertex(mesh.positions, first + 2) - a);
+    // The bulge widens the tube, so the displaced triangle's normal is the
+    // rest one only up to its tilt; the delta is what binding adds to it.
+    const Vec3 expected = normalized(n) + vertex(loose.bound.fields[0].normal_deltas, v);
+    expectNear(vertex(loose_frame.normals, v), normalized(expected));
+  }
 }
 
 TEST(Deformer, BindingOnAPoolMatchesBindingAlone) {
@@ -543,10 +565,11 @@ TEST(Deformer, BindingOnAPoolMatchesBindingAlone) {
   Skeleton skeleton = chain(straightFrames(joints, {0, 0, 0}, {0, 1, 0}, {0, 0, 1}, 0.25));
   for (int j : {1, 4, 5, 9}) skeleton.joints[static_cast<std::size_t>(j)].bulge = bulge(5);
   SkinnedMesh mesh = randomChainMesh(20000, joints, 4, 11, true);
-  const Catalogue catalogue = catalogueOf(
-      {Definition{"Generic", 5,
-                  {section(0, {{0, 0, 0.008335}, {0.5, 0.5, 0.25}, {1, 1, 0}}),
-                   section(180, {{0, 0, 0}, {1, 1, 0}})}}});
+  const Catalogue catalogue =
+      catalogueOf({Definition{"Generic",
+                              5,
+                              {section(0, {{0, 0, 0.008335}, {0.5, 0.5, 0.25}, {1, 1, 0}}),
+                               section(180, {{0, 0, 0}, {1, 1, 0}})}}});
   ThreadPool pool(2);
   BindOptions options;
   options.pool = &pool;
@@ -574,12 +597,14 @@ RandomRig randomRig(int influences, bool sorted, std::uint32_t seed, bool banded
   RandomRig rig;
   const int joints = 16;
   rig.skeleton = chain(straightFrames(joints, {0, 0, 0}, {0, 1, 0}, {0, 0, 1}, 0.25));
-  for (int j : {0, 2, 3, 7, 11, 14}) rig.skeleton.joints[static_cast<std::size_t>(j)].bulge = bulge(5);
+  for (int j : {0, 2, 3, 7, 11, 14})
+    rig.skeleton.joints[static_cast<std::size_t>(j)].bulge = bulge(5);
   rig.mesh = randomChainMesh(30001, joints, influences, seed, sorted, 0.25, banded);
-  rig.catalogue = catalogueOf(
-      {Definition{"Generic", 5,
-                  {section(0, {{0, 0, 0.008335}, {0.5, 0.6, 0.25}, {1, 1, 0}}),
-                   section(180, {{0, 0, 0.1}, {1, 1, 0}})}}});
+  rig.catalogue =
+      catalogueOf({Definition{"Generic",
+                              5,
+                              {section(0, {{0, 0, 0.008335}, {0.5, 0.6, 0.25}, {1, 1, 0}}),
+                               section(180, {{0, 0, 0.1}, {1, 1, 0}})}}});
   std::mt19937 random(seed);
   std::uniform_real_distribution<double> unit(-1, 1);
   for (int j = 0; j < joints; ++j) {
@@ -605,7 +630,8 @@ Frame runKernel(const BoundMesh& bound, const RandomRig& rig, detail::Kernel ker
 
 std::vector<detail::Kernel> availableKernels() {
   std::vector<detail::Kernel> kernels;
-  for (detail::Kernel k : {detail::Kernel::kScalar, detail::Kernel::kAvx2, detail::Kernel::kAvx512}) {
+  for (detail::Kernel k :
+       {detail::Kernel::kScalar, detail::Kernel::kAvx2, detail::Kernel::kAvx512}) {
     if (detail::kernelAvailable(k)) kernels.push_back(k);
   }
   return kernels;
@@ -623,8 +649,8 @@ TEST(Deformer, KernelsMatchTheScalarReference) {
                         Case{4, false, true}, Case{8, true, false}, Case{8, false, true}}) {
     {
       const int influences = c.influences;
-      SCOPED_TRACE(testing::Message() << influences << " influences, sorted " << c.sorted
-                                      << ", banded " << c.banded);
+      SCOPED_TRACE(testing::Message()
+                   << influences << " influences, sorted " << c.sorted << ", banded " << c.banded);
       const RandomRig rig =
           randomRig(influences, c.sorted, 3u + static_cast<unsigned>(influences), c.banded);
       const BindResult bound = bindOk(rig.skeleton, rig.mesh, rig.catalogue);
@@ -641,11 +667,13 @@ TEST(Deformer, KernelsMatchTheScalarReference) {
       for (std::size_t v = 0; v < rig.mesh.vertexCount(); v += 97) {
         Vec3 x = vertex(rig.mesh.positions, v);
         for (std::size_t f = 0; f < rig.amounts.size(); ++f) {
-          x = x + static_cast<double>(rig.amounts[f]) * vertex(bound.bound.fields[f].position_deltas, v);
+          x = x + static_cast<double>(rig.amounts[f]) *
+                      vertex(bound.bound.fields[f].position_deltas, v);
         }
         Vec3 expected{};
         for (int s = 0; s < influences; ++s) {
-          const std::size_t slot = v * static_cast<std::size_t>(influences) + static_cast<std::size_t>(s);
+          const std::size_t slot =
+              v * static_cast<std::size_t>(influences) + static_cast<std::size_t>(s);
           expected = expected + static_cast<double>(rig.mesh.weights[slot]) *
                                     transformPoint(rig.pose.skinning[rig.mesh.joints[slot]], x);
         }
@@ -657,7 +685,8 @@ TEST(Deformer, KernelsMatchTheScalarReference) {
       for (std::size_t v = 0; v < conditioned.size(); ++v) {
         Vec3 n = vertex(rig.mesh.normals, v);
         for (std::size_t f = 0; f < rig.amounts.size(); ++f) {
-          n = n + static_cast<double>(rig.amounts[f]) * vertex(bound.bound.fields[f].normal_deltas, v);
+          n = n +
+              static_cast<double>(rig.amounts[f]) * vertex(bound.bound.fields[f].normal_deltas, v);
         }
         conditioned[v] = length(n) > 0.2;
       }

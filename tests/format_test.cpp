@@ -449,6 +449,18 @@ TEST(FormatWrite, SkippedTextsAreWrittenBackVerbatimInPlace) {
   EXPECT_LT(rewritten.find("\"Broken\""), rewritten.find("\"B\""));
 }
 
+TEST(FormatWrite, SkippedTextThatLooksLikeABomKeepsItsBytes) {
+  // Found by the property tests: such a text, written first, would be read as a BOM.
+  const std::string text = " \xEF\xBB\xBF junk\nbulge: \"A\" code: 1 angle: 0 0 0 0 1 1 0\n";
+  const ReadResult result = readCatalogue(text);
+  ASSERT_EQ(result.catalogue.skipped.size(), 1u);
+  EXPECT_EQ(result.catalogue.skipped[0].text, "\xEF\xBB\xBF junk");
+  const std::string written = writeCatalogue(result.catalogue);
+  EXPECT_EQ(written.substr(0, 13), "\xEF\xBB\xBF\xEF\xBB\xBF junk\n\n");
+  EXPECT_EQ(readCatalogue(written).catalogue.skipped.at(0).text, "\xEF\xBB\xBF junk");
+  EXPECT_EQ(checkReadInvariants(text, result), "");
+}
+
 TEST(FormatWrite, CanonicalFileIsWrittenBackByteForByte) {
   const std::string file =
       readText(testing::testDataDir() / "format" / "valid" / "shortest_numbers.bulge_types");

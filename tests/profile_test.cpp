@@ -12,7 +12,9 @@
 namespace bulgekit {
 namespace {
 
-Section sectionOf(int angle, std::vector<Keypoint> keypoints) { return {angle, std::move(keypoints)}; }
+Section sectionOf(int angle, std::vector<Keypoint> keypoints) {
+  return {angle, std::move(keypoints)};
+}
 
 // The default catalogue's "Generic" (DESIGN.md §2).
 Definition generic() {
@@ -125,7 +127,8 @@ RC_GTEST_PROP(Profile, SectionCurvesNeverOvershoot, ()) {
   const auto [p, y] = *knots();
   const auto x = *rc::gen::container<std::vector<int>>(p.size(), rc::gen::inRange(-1000, 2001));
   Section section{0, {}};
-  for (std::size_t k = 0; k < p.size(); ++k) section.keypoints.push_back({p[k], x[k] / 1000.0, y[k]});
+  for (std::size_t k = 0; k < p.size(); ++k)
+    section.keypoints.push_back({p[k], x[k] / 1000.0, y[k]});
   const SectionProfile profile = compileSection(section);
   const int fraction = *rc::gen::inRange(0, 1000);
   for (std::size_t k = 0; k + 1 < p.size(); ++k) {
@@ -181,9 +184,8 @@ TEST(Profile, GenericAtItsSections) {
 }
 
 TEST(Profile, SmoothstepBlendWrapsThrough360) {
-  const Definition d{"wrap",
-                     1,
-                     {sectionOf(300, {{0, 0, 1}, {1, 1, 1}}), sectionOf(60, {{0, 0, 3}, {1, 1, 3}})}};
+  const Definition d{
+      "wrap", 1, {sectionOf(300, {{0, 0, 1}, {1, 1, 1}}), sectionOf(60, {{0, 0, 3}, {1, 1, 3}})}};
   const CompiledDefinition compiled = compileDefinition(d);
   ASSERT_EQ(compiled.sections.size(), 2u);
   EXPECT_EQ(compiled.sections[0].angle, 60.0);  // sorted
@@ -228,7 +230,8 @@ TEST(Profile, ToleratesSectionsTheRulesReject) {
   EXPECT_EQ(sampleSection(sectionOf(0, {}), 0.5), ShapeSample{});
   EXPECT_EQ(sampleSection(sectionOf(0, {{0.5, 0.75, 0.2}}), 0.9), (ShapeSample{0.25, 0.2}));
   // p going backwards is read as a step.
-  const ShapeSample back = sampleSection(sectionOf(0, {{0.5, 0.5, 1}, {0.2, 0.2, 2}, {1, 1, 3}}), 0.5);
+  const ShapeSample back =
+      sampleSection(sectionOf(0, {{0.5, 0.5, 1}, {0.2, 0.2, 2}, {1, 1, 3}}), 0.5);
   EXPECT_EQ(back.out, 2.0);
 }
 

@@ -76,7 +76,8 @@ struct Catalogue {
 
 // Lookup by code, or by name when `key` is not a number (the first with that name).
 [[nodiscard]] const Definition* findDefinition(const Catalogue& catalogue, std::int32_t code);
-[[nodiscard]] const Definition* findDefinition(const Catalogue& catalogue, std::string_view code_or_name);
+[[nodiscard]] const Definition* findDefinition(const Catalogue& catalogue,
+                                               std::string_view code_or_name);
 
 // The smallest code greater than every code in the catalogue, or, when none is
 // left below 2^31, the smallest unused one. nullopt when every code is taken.

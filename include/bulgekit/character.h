@@ -74,14 +74,14 @@ struct BakedTarget {
   std::string primitive;  // "MESH[PRIMITIVE]"
   std::string joint;      // the bulged joint
   std::int32_t code = 0;
-  float max_delta = 0;    // the largest |position delta| of the target, scene units
+  float max_delta = 0;  // the largest |position delta| of the target, scene units
 };
 
 struct BakeResult {
   std::vector<BakedTarget> targets;
-  std::size_t animations = 0;          // animations that got a weights channel
-  std::size_t samples = 0;             // weight keyframes written, over all channels
-  double max_displacement = 0;         // the largest A·|Δ| reached in any sample, scene units
+  std::size_t animations = 0;   // animations that got a weights channel
+  std::size_t samples = 0;      // weight keyframes written, over all channels
+  double max_displacement = 0;  // the largest A·|Δ| reached in any sample, scene units
   std::vector<Diagnostic> diagnostics;
   [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };

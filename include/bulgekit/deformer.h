@@ -43,18 +43,18 @@ struct BulgeField {
   int driver = -1;         // the joint whose bend drives the bulge
   int driver_parent = -1;  // the driver's parent joint, or -1
   bool driver_has_child = false;
-  Vec3 driver_axis{};      // unit bind-space axis of the driver's bone, when it has a child
-  std::int32_t code = 0;   // the definition's code
-  double factor = 1.0;     // bulge_factor
-  double angle = 90.0;     // bulge_angle, degrees; 0 = always full
-  bool mirror = false;     // bulge_mirror
-  double length = 0;       // L, the bone's length
-  Vec3 origin{};           // J's position
-  Vec3 axis{};             // a, unit, from J toward C
-  Vec3 reference{};        // n, unit, perpendicular to a: where θ = 0
-  Vec3 binormal{};         // b = a × n: where θ = 90
+  Vec3 driver_axis{};            // unit bind-space axis of the driver's bone, when it has a child
+  std::int32_t code = 0;         // the definition's code
+  double factor = 1.0;           // bulge_factor
+  double angle = 90.0;           // bulge_angle, degrees; 0 = always full
+  bool mirror = false;           // bulge_mirror
+  double length = 0;             // L, the bone's length
+  Vec3 origin{};                 // J's position
+  Vec3 axis{};                   // a, unit, from J toward C
+  Vec3 reference{};              // n, unit, perpendicular to a: where θ = 0
+  Vec3 binormal{};               // b = a × n: where θ = 90
   std::size_t vertex_count = 0;  // vertices with a non-zero position delta
-  float max_delta = 0;     // the largest |position delta|
+  float max_delta = 0;           // the largest |position delta|
   // Dense, in the mesh's original vertex order, 3 floats per vertex; empty
   // when BindOptions::dense_fields is off. The normal deltas are the change of
   // the area-weighted vertex normals when the whole field is applied (see
@@ -204,15 +204,21 @@ enum class Kernel { kAuto, kScalar, kAvx2, kAvx512 };
                                         std::span<float> positions_out,
                                         std::span<float> normals_out);
 
-// A stretch of internal vertex order [begin, end) that maps to consecutive
-// original vertices from out_begin, and over which the same fields are
-// non-zero: field_refs[refs_begin, refs_begin + refs_count).
+// Pieces are at most this long.
+inline constexpr std::uint32_t kMaxPieceLength = 2048;
+
+// A stretch of internal vertex order [begin, end) over which the same fields
+// are non-zero: field_refs[refs_begin, refs_begin + refs_count). Its vertices
+// map to consecutive original vertices from out_begin, or, when `scattered`,
+// each to its own: vertex v to FrameLayout::order[v] (short runs of the
+// original order gathered into one piece).
 struct Piece {
   std::uint32_t begin = 0;
   std::uint32_t end = 0;
   std::uint32_t out_begin = 0;
   std::uint32_t refs_begin = 0;
   std::uint32_t refs_count = 0;
+  std::uint32_t scattered = 0;
 };
 
 // One field over one piece. A full field stores its delta for the piece's
@@ -240,6 +246,7 @@ struct FrameLayout {
   const float* normals = nullptr;         // 3 per vertex
   const std::uint16_t* joints = nullptr;  // `influences` per vertex
   const float* weights = nullptr;         // `influences` per vertex
+  const std::uint32_t* order = nullptr;   // internal index -> original index
   std::size_t field_floats = 0;           // floats stored for all fields' position deltas
   std::span<const Piece> pieces;          // cover [0, vertex_count) in order
   std::span<const FieldRef> field_refs;
@@ -251,9 +258,8 @@ struct FrameLayout {
 // Runs `kernel` (not kAuto; it must be available) over pieces [first, last)
 // of `layout`. `palette` holds 16 floats per joint: the skinning matrix,
 // column-major, its bottom row zero. `normals_out` may be null.
-void runKernel(Kernel kernel, const FrameLayout& layout, const float* palette,
-               const float* amounts, std::size_t first, std::size_t last, float* positions_out,
-               float* normals_out);
+void runKernel(Kernel kernel, const FrameLayout& layout, const float* palette, const float* amounts,
+               std::size_t first, std::size_t last, float* positions_out, float* normals_out);
 
 }  // namespace detail
 

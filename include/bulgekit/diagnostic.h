@@ -19,9 +19,9 @@ enum class Severity { kWarning, kError };
 
 struct Diagnostic {
   Severity severity = Severity::kError;
-  int line = 0;             // 1-based; 0 when the diagnostic is not about a place in a text
-  int column = 0;           // 1-based, in bytes from the start of the line
-  std::size_t offset = 0;   // byte offset into the text that was read
+  int line = 0;            // 1-based; 0 when the diagnostic is not about a place in a text
+  int column = 0;          // 1-based, in bytes from the start of the line
+  std::size_t offset = 0;  // byte offset into the text that was read
   std::string message;
   std::optional<std::string> bulge;  // the definition's name, when it was read
   std::optional<std::int32_t> code;  // the definition's code, when it was read

@@ -20,19 +20,30 @@ struct ReadResult {
   [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
-// Reads a whole `bulge_types` text. Never throws and never stops early: a
-// definition with any fault is skipped whole (and kept in catalogue.skipped),
-// reading resumes at the next `bulge:`, and a duplicate code is reassigned.
+// Reads a whole `bulge_types` text (DESIGN §2, docs/format.md). Never throws
+// and never stops early: a definition with any fault is skipped whole and kept
+// verbatim in catalogue.skipped, with exactly one error diagnostic for its
+// first fault; reading resumes at the next `bulge:`. A code already held by an
+// earlier accepted definition is replaced by the smallest code above every
+// code read (skipped definitions included), or past 2^31 - 1 the smallest
+// code the file does not name, with a warning; a repeated name is a warning.
+// Diagnostics come in text order; each one's offset is a byte offset into
+// `text` (text.size() for the end of the file), and its line and column, both
+// from 1, count LFs and bytes, a column starting after a leading BOM.
 [[nodiscard]] ReadResult readCatalogue(std::string_view text);
 
 // The canonical form of a catalogue: read(write(c)) == c for every valid
 // catalogue, and a canonical file is written back byte for byte. Skipped texts
-// are written back verbatim where they stood.
+// are written back verbatim where they stood (before the definition at their
+// `before` index); one that would begin the file with the bytes of a BOM gets
+// a BOM in front, so that they survive the next read.
 [[nodiscard]] std::string writeCatalogue(const Catalogue& catalogue);
+// One definition in canonical form, ending with a newline.
 [[nodiscard]] std::string writeDefinition(const Definition& definition);
 
 // A number as the writer spells it: `%.6f` when that reads back to the same
-// double, otherwise the shortest text that does.
+// double (sign of zero included), otherwise the shortest text that does.
+// Independent of the C locale.
 [[nodiscard]] std::string formatNumber(double value);
 
 // The catalogue that ships with bulgekit (data/bulge_types, compiled in).

@@ -62,10 +62,10 @@ struct SectionPiece {
 struct SectionProfile {
   double angle = 0;  // degrees in [0, 360); a section at 360 is stored at 0
   std::vector<double> p;
-  std::vector<double> along;        // x - p at each keypoint
-  std::vector<double> along_slope;  // d(along)/dp at each keypoint
-  std::vector<double> out;          // y at each keypoint
-  std::vector<double> out_slope;    // d(out)/dp at each keypoint
+  std::vector<double> along;         // x - p at each keypoint
+  std::vector<double> along_slope;   // d(along)/dp at each keypoint
+  std::vector<double> out;           // y at each keypoint
+  std::vector<double> out_slope;     // d(out)/dp at each keypoint
   std::vector<SectionPiece> pieces;  // one fewer than keypoints: derived from the above
 };
 

@@ -34,7 +34,8 @@ struct ReferenceScan {
 [[nodiscard]] ReferenceScan scanReferences(const std::filesystem::path& wire_dir);
 
 // The references to `code` alone, in scan order.
-[[nodiscard]] std::vector<SceneReference> referencesTo(const ReferenceScan& scan, std::int32_t code);
+[[nodiscard]] std::vector<SceneReference> referencesTo(const ReferenceScan& scan,
+                                                       std::int32_t code);
 
 // Codes that scenes use but the catalogue lacks, ascending, each once.
 [[nodiscard]] std::vector<std::int32_t> danglingCodes(const ReferenceScan& scan,
@@ -43,7 +44,7 @@ struct ReferenceScan {
 // Rewrites, in every scene of `wire_dir` that references `from`, each such
 // joint's code to `to`, keeping its other attributes. Scenes are saved
 // atomically. Returns the references changed and any scene that failed.
-[[nodiscard]] ReferenceScan recodeReferences(const std::filesystem::path& wire_dir, std::int32_t from,
-                                             std::int32_t to);
+[[nodiscard]] ReferenceScan recodeReferences(const std::filesystem::path& wire_dir,
+                                             std::int32_t from, std::int32_t to);
 
 }  // namespace bulgekit

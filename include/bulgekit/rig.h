@@ -43,10 +43,10 @@ struct Skeleton {
 
 // One skinned triangle mesh in bind space.
 struct SkinnedMesh {
-  std::vector<float> positions;     // x y z per vertex
-  std::vector<float> normals;       // x y z per vertex, or empty
+  std::vector<float> positions;        // x y z per vertex
+  std::vector<float> normals;          // x y z per vertex, or empty
   std::vector<std::uint32_t> indices;  // three per triangle; empty = non-indexed triangles
-  int influences = 4;               // joints per vertex: 4 (JOINTS_0) or 8 (with JOINTS_1)
+  int influences = 4;                  // joints per vertex: 4 (JOINTS_0) or 8 (with JOINTS_1)
   std::vector<std::uint16_t> joints;   // `influences` per vertex, indices into Skeleton::joints
   std::vector<float> weights;          // `influences` per vertex, summing to 1
 

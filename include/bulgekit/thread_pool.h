@@ -23,9 +23,9 @@ namespace bulgekit {
 class RangeFunctionRef {
  public:
   template <class F>
-    requires(!std::is_same_v<std::remove_cvref_t<F>, RangeFunctionRef> &&
-             std::is_invocable_v<F&, std::size_t, std::size_t>)
-  RangeFunctionRef(F&& fn) noexcept  // NOLINT(google-explicit-constructor): used like a lambda
+  requires(!std::is_same_v<std::remove_cvref_t<F>, RangeFunctionRef> &&
+           std::is_invocable_v<F&, std::size_t, std::size_t>) RangeFunctionRef(F&& fn)
+  noexcept  // NOLINT(google-explicit-constructor): used like a lambda
       : object_(const_cast<void*>(static_cast<const void*>(std::addressof(fn)))),
         call_([](void* object, std::size_t begin, std::size_t end) {
           (*static_cast<std::remove_reference_t<F>*>(object))(begin, end);

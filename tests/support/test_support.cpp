@@ -8,9 +8,13 @@
 
 namespace bulgekit::testing {
 
-std::filesystem::path testDataDir() { return std::filesystem::path(BULGEKIT_SOURCE_DIR) / "tests" / "data"; }
+std::filesystem::path testDataDir() {
+  return std::filesystem::path(BULGEKIT_SOURCE_DIR) / "tests" / "data";
+}
 
-std::string bulgeExecutable() { return BULGE_EXECUTABLE; }
+std::string bulgeExecutable() {
+  return BULGE_EXECUTABLE;
+}
 
 std::filesystem::path makeScratchDir(const std::string& name) {
   const auto dir = std::filesystem::path(BULGEKIT_BINARY_DIR) / "test-scratch" / name;
@@ -35,7 +39,8 @@ void writeText(const std::filesystem::path& path, const std::string& text) {
 CommandResult runCommand(const std::string& command_line) {
   static int counter = 0;
   const auto dir = std::filesystem::temp_directory_path();
-  const std::string stem = "bulgekit-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+  const std::string stem =
+      "bulgekit-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
   const auto out_path = dir / (stem + ".out");
   const auto err_path = dir / (stem + ".err");
   const std::string full = command_line + " >" + out_path.string() + " 2>" + err_path.string();

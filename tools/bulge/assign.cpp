@@ -42,9 +42,10 @@ int runAssign(const AssignOptions& options) {
   const bulgekit::Definition* definition =
       bulgekit::findDefinition(catalogue->load.read.catalogue, options.code);
   if (!definition) {
-    printError(fmt::format("joint '{}': bulge code {} is not in the catalogue {}; `bulge list` "
-                           "shows the codes there are",
-                           options.joint, options.code, catalogue->lookup.file->path.string()));
+    printError(
+        fmt::format("joint '{}': bulge code {} is not in the catalogue {}; `bulge list` "
+                    "shows the codes there are",
+                    options.joint, options.code, catalogue->lookup.file->path.string()));
     return kExitFaulty;
   }
   bulgekit::BulgeAttributes attributes =
@@ -60,11 +61,12 @@ int runAssign(const AssignOptions& options) {
     return kExitFaulty;
   }
   if (!saveSceneKeepingBackup(*document, options.scene)) return kExitUsage;
-  std::cout << fmt::format("{}: joint '{}' now bulges with \"{}\" (code {}), factor {}, full at {} "
-                           "degrees{}{}\n",
-                           options.scene, options.joint, definition->name, definition->code,
-                           attributes.factor, attributes.angle, attributes.mirror ? ", mirrored" : "",
-                           attributes.driver.empty() ? "" : ", driven by '" + attributes.driver + "'");
+  std::cout << fmt::format(
+      "{}: joint '{}' now bulges with \"{}\" (code {}), factor {}, full at {} "
+      "degrees{}{}\n",
+      options.scene, options.joint, definition->name, definition->code, attributes.factor,
+      attributes.angle, attributes.mirror ? ", mirrored" : "",
+      attributes.driver.empty() ? "" : ", driven by '" + attributes.driver + "'");
   return kExitOk;
 }
 
@@ -81,9 +83,12 @@ void setupAssign(CLI::App& app) {
   command->add_option("JOINT", options->joint, "The joint's node name")->required();
   command->add_option("CODE", options->code, "The bulge definition's code")->required();
   command->add_option("--factor", options->factor, "Gain on the whole bulge (default 1)");
-  command->add_option("--angle", options->angle, "Bend in degrees at which the bulge is full (default 90; 0 = always full)");
-  command->add_flag("--mirror", options->mirror, "Read the sections at 360 - angle, for the opposite limb");
-  command->add_option("--driver", options->driver, "Joint whose bend drives the bulge (default: the first child)");
+  command->add_option("--angle", options->angle,
+                      "Bend in degrees at which the bulge is full (default 90; 0 = always full)");
+  command->add_flag("--mirror", options->mirror,
+                    "Read the sections at 360 - angle, for the opposite limb");
+  command->add_option("--driver", options->driver,
+                      "Joint whose bend drives the bulge (default: the first child)");
   addProjectOptions(command, options->project);
   command->callback([options] { exitCode() = runAssign(*options); });
 }

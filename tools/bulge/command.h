@@ -37,8 +37,8 @@ void printDiagnostics(std::string_view file, const std::vector<bulgekit::Diagnos
 
 // A catalogue file read and parsed, or the I/O error already printed.
 struct LoadedCatalogue {
-  bool ok = false;            // false: the file could not be read (exit 2)
-  std::string display_name;   // what diagnostics call the file ("<stdin>" for -)
+  bool ok = false;           // false: the file could not be read (exit 2)
+  std::string display_name;  // what diagnostics call the file ("<stdin>" for -)
   std::string text;
   bulgekit::ReadResult read;
 };
@@ -53,5 +53,6 @@ int exitCodeFor(const bulgekit::ReadResult& read);
 
 #define BULGE_CONCAT_INNER(a, b) a##b
 #define BULGE_CONCAT(a, b) BULGE_CONCAT_INNER(a, b)
-#define BULGE_COMMAND(order, setup) \
-  static const bool BULGE_CONCAT(bulge_registered_, __LINE__) = ::bulge::registerCommand(order, setup)
+#define BULGE_COMMAND(order, setup)                             \
+  static const bool BULGE_CONCAT(bulge_registered_, __LINE__) = \
+      ::bulge::registerCommand(order, setup)

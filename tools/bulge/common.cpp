@@ -5,7 +5,9 @@
 
 namespace bulge {
 
-void printError(std::string_view message) { std::cerr << "bulge: " << message << '\n'; }
+void printError(std::string_view message) {
+  std::cerr << "bulge: " << message << '\n';
+}
 
 void printDiagnostics(std::string_view file, const std::vector<bulgekit::Diagnostic>& diagnostics) {
   for (const bulgekit::Diagnostic& d : diagnostics) {

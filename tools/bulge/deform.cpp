@@ -40,19 +40,21 @@ int runDeform(const DeformOptions& options) {
     return kExitUsage;
   }
   int failure_exit = kExitFaulty;
-  std::optional<bulgekit::SceneDocument> document =
-      loadSceneFile(options.scene, failure_exit);
+  std::optional<bulgekit::SceneDocument> document = loadSceneFile(options.scene, failure_exit);
   if (!document) return failure_exit;
   std::optional<ProjectCatalogue> catalogue = loadCatalogueForScene(options.project, options.scene);
   if (!catalogue) return kExitUsage;
   std::optional<int> animation = chooseAnimation(*document, options.animation);
   if (!animation) return kExitUsage;
-  const double time = options.time ? *options.time : options.frame ? *options.frame / options.fps : 0.0;
+  const double time = options.time    ? *options.time
+                      : options.frame ? *options.frame / options.fps
+                                      : 0.0;
 
   bulgekit::ThreadPool pool;
   ProgressBar progress("deform");
   progress.update(0);
-  bulgekit::CharacterBind bind = bulgekit::bindCharacter(*document, catalogue->load.read.catalogue, &pool);
+  bulgekit::CharacterBind bind =
+      bulgekit::bindCharacter(*document, catalogue->load.read.catalogue, &pool);
   printDiagnostics(options.scene, bind.diagnostics);
   if (!bind.ok()) return kExitFaulty;
   progress.update(0.5);
@@ -70,16 +72,17 @@ int runDeform(const DeformOptions& options) {
     printError(error->message);
     return kExitUsage;
   }
-  std::cout << fmt::format("wrote {}: {} mesh{} at t = {:.3f} s, {} bulged joint{}, largest bend {:.1f} degrees\n",
-                           options.output, pose.primitives.size(), pose.primitives.size() == 1 ? "" : "es",
-                           time, bind.character.bulgeCount(), bind.character.bulgeCount() == 1 ? "" : "s",
-                           pose.max_bend);
+  std::cout << fmt::format(
+      "wrote {}: {} mesh{} at t = {:.3f} s, {} bulged joint{}, largest bend {:.1f} degrees\n",
+      options.output, pose.primitives.size(), pose.primitives.size() == 1 ? "" : "es", time,
+      bind.character.bulgeCount(), bind.character.bulgeCount() == 1 ? "" : "s", pose.max_bend);
   return kExitOk;
 }
 
 void setupDeform(CLI::App& app) {
   auto options = std::make_shared<DeformOptions>();
-  CLI::App* command = app.add_subcommand("deform", "Write the deformed mesh of a scene at one pose");
+  CLI::App* command =
+      app.add_subcommand("deform", "Write the deformed mesh of a scene at one pose");
   command->footer(
       "Skins every mesh at the pose and adds the bulges of its joints. OUT.obj keeps the\n"
       "input's vertex order; OUT.glb/.gltf is the scene with its meshes replaced by the\n"
@@ -92,7 +95,8 @@ void setupDeform(CLI::App& app) {
   auto* frame = command->add_option("--frame", options->frame, "Frame number, at --fps");
   time->excludes(frame);
   command->add_option("--fps", options->fps, "Frames per second for --frame (default 24)");
-  command->add_option("--animation", options->animation, "Animation name or index (default: the first)");
+  command->add_option("--animation", options->animation,
+                      "Animation name or index (default: the first)");
   addProjectOptions(command, options->project);
   command->callback([options] { exitCode() = runDeform(*options); });
 }

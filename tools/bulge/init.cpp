@@ -15,10 +15,12 @@ int runInit(const std::string& dir) {
     return kExitUsage;
   }
   const auto& root = result.project.root;
-  std::cout << (result.created_misc_data ? "created " : "kept ") << (root / "misc_data").string() << '\n'
+  std::cout << (result.created_misc_data ? "created " : "kept ") << (root / "misc_data").string()
+            << '\n'
             << (result.created_wire ? "created " : "kept ") << (root / "wire").string() << '\n';
   if (result.installed_default) {
-    std::cout << "installed the default catalogue at " << result.project.catalogue().string() << '\n';
+    std::cout << "installed the default catalogue at " << result.project.catalogue().string()
+              << '\n';
   }
   return kExitOk;
 }

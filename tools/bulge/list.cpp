@@ -55,7 +55,8 @@ int runList(const ListOptions& options) {
 
 void setupList(CLI::App& app) {
   auto options = std::make_shared<ListOptions>();
-  CLI::App* command = app.add_subcommand("list", "List the bulge definitions of a bulge_types file");
+  CLI::App* command =
+      app.add_subcommand("list", "List the bulge definitions of a bulge_types file");
   command->footer(
       "For each definition: its code, name, number of sections, their angles and the\n"
       "keypoints in each. Definitions that could not be read are reported on stderr.\n\n"

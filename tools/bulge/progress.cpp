@@ -8,9 +8,13 @@
 namespace bulge {
 
 ProgressBar::ProgressBar(std::string label)
-    : label_(std::move(label)), start_(std::chrono::steady_clock::now()), enabled_(::isatty(2) != 0) {}
+    : label_(std::move(label)),
+      start_(std::chrono::steady_clock::now()),
+      enabled_(::isatty(2) != 0) {}
 
-ProgressBar::~ProgressBar() { finish(); }
+ProgressBar::~ProgressBar() {
+  finish();
+}
 
 void ProgressBar::update(double fraction) {
   if (!enabled_) return;

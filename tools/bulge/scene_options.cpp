@@ -11,8 +11,8 @@ std::optional<bulgekit::SceneDocument> loadSceneFile(const std::string& path, in
                                                      bool allow_attribute_errors) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
-    printError("cannot read '" + path + "': " +
-               (std::filesystem::exists(path, ec) ? "it is not a file" : "no such file"));
+    printError("cannot read '" + path +
+               "': " + (std::filesystem::exists(path, ec) ? "it is not a file" : "no such file"));
     failure_exit = kExitUsage;
     return std::nullopt;
   }
@@ -45,7 +45,8 @@ bool saveSceneKeepingBackup(const bulgekit::SceneDocument& document, const std::
   return true;
 }
 
-std::optional<int> chooseAnimation(const bulgekit::SceneDocument& document, const std::string& key) {
+std::optional<int> chooseAnimation(const bulgekit::SceneDocument& document,
+                                   const std::string& key) {
   if (key.empty()) return bulgekit::animations(document).empty() ? -1 : 0;
   std::optional<int> found = bulgekit::findAnimation(document, key);
   if (!found) {

@@ -18,7 +18,8 @@ int runUnassign(const UnassignOptions& options) {
   std::optional<bulgekit::SceneDocument> document =
       loadSceneFile(options.scene, failure_exit, true);
   if (!document) return failure_exit;
-  if (std::optional<bulgekit::Diagnostic> error = bulgekit::unassignBulge(*document, options.joint)) {
+  if (std::optional<bulgekit::Diagnostic> error =
+          bulgekit::unassignBulge(*document, options.joint)) {
     printError(error->message);
     return kExitFaulty;
   }
