@@ -6,18 +6,22 @@
 //   BM_FrameBulge16/threads:N      the first mesh and pose with 16 bulged joints
 //   BM_FrameBound/threads:N        the no-bulge frame's bytes (positions, joint indices,
 //                                  weights in; positions out) moved with trivial arithmetic
+//   BM_FrameBoundMixedJoints/...   the mixed mesh's bytes (its order is cut into short runs,
+//                                  so they include each vertex's original index)
 //   BM_FrameBoundBulge16/threads:N the same plus the 16 bulge fields' bytes in
 //   BM_Bind/threads:N              binding 1M vertices, one bulged joint
 //   BM_BindAllVertices/threads:N   the same when every vertex is under the bulge
 //
 // Targets: NoBulge/1 >= 0.5 x Bound/1 in speed; Bulge16 <= 1.25 x NoBulge in
 // time; NoBulge/2 >= 0.65 x Bound/2 in speed; Bind < 50 ms. Frames are
-// positions only (normals off), matching the bound's bytes; every figure is
-// wall-clock time, since the pool's workers are not the benchmark's thread.
+// positions only (normals off), matching the bound's bytes. Compare the Time
+// column (wall clock): the CPU column counts the main thread only, not the
+// pool's worker.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <bit>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -195,24 +199,38 @@ FrameRig& frameRig() {
   return *rig;
 }
 
+// Positions, joint indices, weights in, positions out; the fields; and the
+// original index of each vertex of a scattered piece.
 std::int64_t frameBytes(const detail::FrameLayout& layout, bool fields) {
   const auto n = static_cast<std::int64_t>(layout.vertex_count);
   std::int64_t bytes = n * (3 * 4 + 4 * 2 + 4 * 4 + 3 * 4);
   if (fields) bytes += static_cast<std::int64_t>(layout.field_floats) * 4;
+  for (const detail::Piece& piece : layout.pieces) {
+    if (piece.scattered) bytes += 4 * static_cast<std::int64_t>(piece.end - piece.begin);
+  }
   return bytes;
+}
+
+// Bytes moved per second of wall-clock time (SetBytesProcessed would divide by
+// the main thread's CPU time, which leaves out the pool's other thread).
+void reportBytes(benchmark::State& state, std::chrono::steady_clock::time_point start,
+                 std::int64_t bytes_per_iteration) {
+  const std::chrono::duration<double> wall = std::chrono::steady_clock::now() - start;
+  state.counters["GB/s"] = static_cast<double>(bytes_per_iteration) *
+                           static_cast<double>(state.iterations()) / wall.count() / 1e9;
 }
 
 void runFrame(benchmark::State& state, const BoundMesh& bound, std::span<const float> amounts) {
   FrameRig& rig = frameRig();
   ThreadPool& threads = pool(state.range(0));
   FrameScratch scratch;
+  const auto start = std::chrono::steady_clock::now();
   for (auto _ : state) {
     const bool ok = deformFrame(bound, rig.pose, amounts, rig.positions, {}, threads, scratch);
     benchmark::DoNotOptimize(ok);
     benchmark::ClobberMemory();
   }
-  state.SetBytesProcessed(state.iterations() *
-                          frameBytes(detail::frameLayout(bound), !amounts.empty()));
+  reportBytes(state, start, frameBytes(detail::frameLayout(bound), !amounts.empty()));
 }
 
 void BM_FrameNoBulge(benchmark::State& state) {
@@ -256,7 +274,9 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void boundPieces(
     }
     const float bias = static_cast<float>(sum & 1) * 1e-30f;
     const float* positions = layout.positions + 3 * begin;
-    float* o = out + 3 * std::size_t{piece.out_begin};
+    // A scattered piece goes through a buffer and the order, as in the frame.
+    alignas(64) float buffer[3 * detail::kMaxPieceLength];
+    float* o = piece.scattered ? buffer : out + 3 * std::size_t{piece.out_begin};
     const detail::FieldRef* refs = layout.field_refs.data() + piece.refs_begin;
     // One pass over the piece, as the frame makes, for the usual one field.
     // A compact field (2 floats a vertex) is summed like the weights.
@@ -293,6 +313,12 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void boundPieces(
         for (std::size_t i = 0; i < 3 * count; ++i) o[i] += a * field[i];
       }
     }
+    if (piece.scattered) {
+      for (std::size_t i = 0; i < count; ++i) {
+        std::memcpy(out + 3 * std::size_t{layout.order[begin + i]}, buffer + 3 * i,
+                    3 * sizeof(float));
+      }
+    }
   }
 }
 
@@ -302,17 +328,22 @@ void runBound(benchmark::State& state, const BoundMesh& bound, std::span<const f
   const detail::FrameLayout layout = detail::frameLayout(bound);
   const std::size_t grain = std::max<std::size_t>(1, layout.pieces.size() * 16384 / kVertices);
   float* out = rig.positions.data();
+  const auto start = std::chrono::steady_clock::now();
   for (auto _ : state) {
     threads.parallelFor(layout.pieces.size(), grain, [&](std::size_t first, std::size_t last) {
       boundPieces(layout, amounts.data(), first, last, out);
     });
     benchmark::ClobberMemory();
   }
-  state.SetBytesProcessed(state.iterations() * frameBytes(layout, !amounts.empty()));
+  reportBytes(state, start, frameBytes(layout, !amounts.empty()));
 }
 
 void BM_FrameBound(benchmark::State& state) {
   runBound(state, frameRig().plain, {});
+}
+
+void BM_FrameBoundMixedJoints(benchmark::State& state) {
+  runBound(state, frameRig().mixed, {});
 }
 
 void BM_FrameBoundBulge16(benchmark::State& state) {
@@ -378,10 +409,14 @@ void BM_BindAllVertices(benchmark::State& state) {
 }
 
 void threadArgs(benchmark::internal::Benchmark* b) {
-  b->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+  // No UseRealTime(): it would add "/real_time" to the names. The Time column
+  // is wall-clock time all the same; compare that one (CPU is the main
+  // thread's only).
+  b->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 }
 
 BENCHMARK(BM_FrameBound)->Apply(threadArgs);
+BENCHMARK(BM_FrameBoundMixedJoints)->Apply(threadArgs);
 BENCHMARK(BM_FrameNoBulge)->Apply(threadArgs);
 BENCHMARK(BM_FrameNoBulgeMixedJoints)->Apply(threadArgs);
 BENCHMARK(BM_FrameBoundBulge16)->Apply(threadArgs);

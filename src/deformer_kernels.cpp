@@ -671,7 +671,28 @@ void runKernel(Kernel kernel, const FrameLayout& layout, const float* palette, c
   if (kernel == Kernel::kAvx512) fn = choose<Avx512Family>(layout.influences, normals);
   if (kernel == Kernel::kAvx2) fn = choose<Avx2Family>(layout.influences, normals);
 #endif
-  fn(layout, palette, amounts, first, last, positions_out, normals_out);
+  while (first < last) {
+    std::size_t stop = first;
+    while (stop < last && !layout.pieces[stop].scattered) ++stop;
+    if (stop > first) fn(layout, palette, amounts, first, stop, positions_out, normals_out);
+    if (stop == last) break;
+    // A scattered piece: computed as if it were contiguous into a buffer of
+    // its own, then each vertex stored at its original index.
+    Piece local = layout.pieces[stop];
+    local.out_begin = 0;
+    FrameLayout one = layout;
+    one.pieces = {&local, 1};
+    alignas(64) float buffer[3 * kMaxPieceLength];
+    alignas(64) float normal_buffer[3 * kMaxPieceLength];
+    fn(one, palette, amounts, 0, 1, buffer, normals ? normal_buffer : nullptr);
+    for (std::uint32_t v = local.begin; v < local.end; ++v) {
+      const std::size_t from = 3 * std::size_t{v - local.begin};
+      const std::size_t to = 3 * std::size_t{layout.order[v]};
+      std::memcpy(positions_out + to, buffer + from, 3 * sizeof(float));
+      if (normals) std::memcpy(normals_out + to, normal_buffer + from, 3 * sizeof(float));
+    }
+    first = stop + 1;
+  }
 }
 
 }  // namespace bulgekit::detail

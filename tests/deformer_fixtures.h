@@ -104,7 +104,7 @@ inline Skeleton chain(const std::vector<JointFrame>& frames) {
   Skeleton skeleton;
   for (std::size_t i = 0; i < frames.size(); ++i) {
     RigJoint joint;
-    joint.name = "j" + std::to_string(i);
+    joint.name = std::to_string(i).insert(0, 1, 'j');
     joint.parent = static_cast<int>(i) - 1;
     if (i + 1 < frames.size()) joint.children = {static_cast<int>(i) + 1};
     const JointFrame& f = frames[i];

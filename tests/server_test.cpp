@@ -306,13 +306,20 @@ TEST_F(ServerTest, RefusesAForeignHost) {
        {std::string("evil.example:") + std::to_string(port_), std::string("evil.example"),
         std::string("127.0.0.1:") + std::to_string(port_ + 1), std::string("127.0.0.1"),
         std::string("localhost.evil.example:") + std::to_string(port_)}) {
-    Request r;
-    r.target = "/api/bulges";
-    r.host = false;
-    r.headers["Host"] = host;
-    expectJsonError(call(r), 403);
-    r.target = "/";
-    EXPECT_EQ(call(r).status, 403) << host;
+    // Built whole rather than reassigned: GCC 12 warns falsely (-Wrestrict)
+    // on assigning a literal to a string here.
+    for (std::string target : {std::string("/api/bulges"), std::string("/")}) {
+      Request r;
+      r.target = std::move(target);
+      r.host = false;
+      r.headers["Host"] = host;
+      const Reply response = call(r);
+      if (r.target == "/") {
+        EXPECT_EQ(response.status, 403) << host;
+      } else {
+        expectJsonError(response, 403);
+      }
+    }
   }
   Request missing;
   missing.target = "/api/bulges";

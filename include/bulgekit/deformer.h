@@ -15,7 +15,8 @@
 // normals), with A as the animated morph weights: see BulgeField.
 // The math as implemented and the data layout are in docs/deformer.md.
 //
-// Nothing here throws, reads files or knows glTF.
+// Nothing here reads files or knows glTF, and nothing throws (but
+// std::bad_alloc when memory runs out, as any container would).
 #pragma once
 
 #include <array>
@@ -53,7 +54,7 @@ struct BulgeField {
   Vec3 axis{};                   // a, unit, from J toward C
   Vec3 reference{};              // n, unit, perpendicular to a: where θ = 0
   Vec3 binormal{};               // b = a × n: where θ = 90
-  std::size_t vertex_count = 0;  // vertices with a non-zero position delta
+  std::size_t vertex_count = 0;  // vertices that weigh on J: those the field moves
   float max_delta = 0;           // the largest |position delta|
   // Dense, in the mesh's original vertex order, 3 floats per vertex; empty
   // when BindOptions::dense_fields is off. The normal deltas are the change of
@@ -91,7 +92,9 @@ struct BoundMesh {
 
 struct BindOptions {
   ThreadPool* pool = nullptr;  // threads for the per-vertex work; nullptr = the caller alone
-  bool dense_fields = true;    // fill BulgeField::position_deltas and normal_deltas
+  // Fill BulgeField::position_deltas and normal_deltas (what a bake writes);
+  // frames do not need them, and they cost 24 bytes per vertex per field.
+  bool dense_fields = true;
 };
 
 struct BindResult {
@@ -108,9 +111,10 @@ struct BindResult {
 // other joints are bound all the same. The faults: a bulged joint with no child
 // joint, a code the catalogue lacks, a driver name that is not a joint of the
 // skeleton, a bone of zero length, a joint whose inverse bind matrix is singular.
-// A mesh that is not well formed (array sizes that disagree, influences other
-// than 4 or 8, a joint or triangle index out of range) is an error and gives
-// an invalid BoundMesh. The mesh's normals are the base the normal deltas are
+// A bulged joint that no vertex weighs on is a warning. A mesh that is not well
+// formed (array sizes that disagree, influences other than 4 or 8, a triangle
+// index out of range, a non-zero weight on a joint the skeleton lacks) is an
+// error and gives an invalid BoundMesh. The mesh's normals are the base the normal deltas are
 // added to; when it has none, area-weighted vertex normals are computed.
 [[nodiscard]] BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh,
                                   const Catalogue& catalogue, const BindOptions& options = {});
@@ -163,6 +167,7 @@ class FrameScratch {
 // vertex, the mesh's original vertex order). When `normals_out` is not empty,
 // also the normals: the linear part of the blended matrix applied to
 // n + Σ amounts[f] · normal_field_f(v), renormalised (a zero normal stays zero).
+// Skinning matrices are read as affine: their bottom row is ignored.
 //
 // Requires pose.skinning.size() >= bound.joint_count, amounts.size() ==
 // bound.fields.size(), positions_out.size() == 3 · vertex_count and
@@ -196,9 +201,9 @@ enum class Kernel { kAuto, kScalar, kAvx2, kAvx512 };
                                    std::span<float> normals_out, ThreadPool& pool,
                                    FrameScratch& scratch);
 
-// A plain double-precision version of deformFrame, one vertex at a time on the
-// calling thread, written straight from the definition: the yardstick for the
-// kernels. Same contract as deformFrame.
+// A plain double-precision version of deformFrame over the same bound data,
+// one vertex at a time on the calling thread, written straight from the
+// formula: the yardstick for the kernels. Same contract as deformFrame.
 [[nodiscard]] bool deformFrameReference(const BoundMesh& bound, const Pose& pose,
                                         std::span<const float> amounts,
                                         std::span<float> positions_out,
