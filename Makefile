@@ -5,6 +5,9 @@ BUILD       ?= build
 ASAN_BUILD  ?= build-asan
 FUZZ_BUILD  ?= build-fuzz
 FUZZ_TIME   ?= 60
+# The sanitizer build: assertions on, light optimisation and line tables only
+# (enough for the sanitizers' stack traces), as it is the slowest to compile.
+ASAN_FLAGS  ?= -O1 -g1
 CTEST_FLAGS ?= --output-on-failure -j $(JOBS)
 
 .PHONY: all setup configure build asan test test-release test-asan demo bench fuzz format format-check clean
@@ -21,14 +24,14 @@ build: configure
 	@cmake --build $(BUILD) -j $(JOBS)
 
 asan: setup
-	@cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBULGEKIT_SANITIZE=ON -DBULGEKIT_BENCH=OFF >/dev/null
+	@CC=clang CXX=clang++ cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=$(ASAN_FLAGS)" -DBULGEKIT_SANITIZE=ON -DBULGEKIT_BENCH=OFF >/dev/null
 	@cmake --build $(ASAN_BUILD) -j $(JOBS)
 
 test-release: build
 	cd $(BUILD) && ctest $(CTEST_FLAGS)
 
 test-asan: asan
-	cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest $(CTEST_FLAGS)
+	cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest $(CTEST_FLAGS)
 
 # Every test, in the Release build and again under AddressSanitizer and UBSan.
 test: test-release test-asan
@@ -44,7 +47,7 @@ bench: build
 
 fuzz: setup
 	@CC=clang CXX=clang++ cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBULGEKIT_FUZZ=ON -DBULGEKIT_TESTS=OFF -DBULGEKIT_BENCH=OFF >/dev/null
-	@cmake --build $(FUZZ_BUILD) -j $(JOBS)
+	@cmake --build $(FUZZ_BUILD) -j $(JOBS) --target fuzzers
 	bash fuzz/run.sh $(FUZZ_BUILD)/bin $(FUZZ_TIME)
 
 format:

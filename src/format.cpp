@@ -31,6 +31,19 @@ constexpr std::array<unsigned char, 256> kSpaceClass = [] {
   return table;
 }();
 
+// Bytes that start no token std::from_chars would take as a double: every
+// letter but those that begin "nan" and "inf", whatever their case.
+constexpr std::array<bool, 256> kNotANumberStart = [] {
+  std::array<bool, 256> table{};
+  for (int c = 'a'; c <= 'z'; ++c) {
+    const bool starts_special = c == 'n' || c == 'i';
+    table[c] = !starts_special;
+    table[c - 'a' + 'A'] = !starts_special;
+  }
+  table['"'] = true;
+  return table;
+}();
+
 bool isSpace(char c) {
   return kSpaceClass[static_cast<unsigned char>(c)] != 0;
 }
@@ -207,6 +220,11 @@ class Reader {
   // over the text is both the scan and the conversion. Succeeds only for a
   // whole, finite token; anything else is left for the slow path to explain.
   bool parseNumber(double& value) {
+    // A letter other than those of nan and inf starts no number: the usual
+    // end of a section ('angle:', 'bulge:') costs no conversion attempt.
+    if (pos_ == text_.size() || kNotANumberStart[static_cast<unsigned char>(text_[pos_])]) {
+      return false;
+    }
     const char* begin = text_.data() + pos_;
     const char* end = text_.data() + text_.size();
     const auto [ptr, ec] = std::from_chars(begin, end, value);
@@ -456,7 +474,10 @@ class Reader {
           continue;
         }
         next = peek();
-        if (looksNumeric(next)) return badKeypointNumber(next);
+        // A section usually ends at a keyword; only other tokens need the
+        // second look that tells a bad number from the end of the section.
+        const bool keyword = next.is(kAngleKeyword) || next.is(kBulgeKeyword);
+        if (!keyword && looksNumeric(next)) return badKeypointNumber(next);
         if (i == 0) return std::nullopt;  // the section ends here
         const std::size_t numbers = keypoints_.size() * 3 + static_cast<std::size_t>(i);
         return Fault{first_at, fmt::format("incomplete keypoint: found {} of its 3 numbers (p x y) "

@@ -22,7 +22,6 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-constexpr int kByte = 5120;
 constexpr int kUByte = 5121;
 constexpr int kShort = 5122;
 constexpr int kUShort = 5123;
