@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -128,9 +129,8 @@ struct AcceptedDefinition {
   int code_line = 0;
 };
 
-// A key and the index of its definition, sorted to find duplicates: one
-// sequential pass and a sort cost far less than a hash table probed at
-// random once per definition.
+// A code and the index of its definition, sorted to find duplicate codes
+// (only when the codes of the file are not ascending, which rules them out).
 struct KeyedIndex {
   std::uint64_t key = 0;
   std::uint32_t index = 0;
@@ -138,6 +138,8 @@ struct KeyedIndex {
     return key != other.key ? key < other.key : index < other.index;
   }
 };
+
+constexpr std::uint32_t kEmptySlot = std::numeric_limits<std::uint32_t>::max();
 
 class Reader {
  public:
@@ -168,6 +170,11 @@ class Reader {
   // --- scanning ---------------------------------------------------------------
 
   void skipWhitespace() {
+    // The usual separator is a single blank before a token: settled without the loop.
+    if (pos_ + 1 < text_.size() && text_[pos_] == ' ' && !isSpace(text_[pos_ + 1])) {
+      ++pos_;
+      return;
+    }
     while (pos_ < text_.size()) {
       const unsigned char kind = kSpaceClass[static_cast<unsigned char>(text_[pos_])];
       if (kind == 0) break;
@@ -496,35 +503,40 @@ class Reader {
       codes_ascending_ = false;
     accepted_.push_back({name_at.offset, code_at.offset, name_at.line, code_at.line});
     // Hashed now, while the name is still in the cache.
-    name_keys_.push_back({std::hash<std::string_view>{}(definition.name),
-                          static_cast<std::uint32_t>(definitions.size())});
+    name_hashes_.push_back(std::hash<std::string_view>{}(definition.name));
     definitions.push_back(std::move(definition));
   }
 
-  // Duplicate names are allowed, with a warning on each later one naming the first.
+  // Duplicate names are allowed, with a warning on each later one naming the
+  // first. The first of each name goes into an open-addressing table keyed by
+  // the hash taken in accept(); a table of twice the definitions, probed once
+  // per definition while it stays in cache, costs less than sorting them.
   void warnDuplicateNames() {
     const std::vector<Definition>& definitions = result_.catalogue.definitions;
-    std::vector<KeyedIndex>& keys = name_keys_;
-    std::sort(keys.begin(), keys.end());
-    for (std::size_t group = 0; group < keys.size();) {
-      std::size_t group_end = group + 1;
-      while (group_end < keys.size() && keys[group_end].key == keys[group].key) ++group_end;
-      // Within one hash, the first of each name comes first, as the index breaks ties.
-      for (std::size_t i = group + 1; i < group_end; ++i) {
-        const Definition& later = definitions[keys[i].index];
-        for (std::size_t j = group; j < i; ++j) {
-          if (definitions[keys[j].index].name != later.name) continue;
-          const AcceptedDefinition& first = accepted_[keys[j].index];
-          const AcceptedDefinition& again = accepted_[keys[i].index];
-          result_.diagnostics.push_back(
-              diagnosticAt(placeAt(again.name_offset, again.name_line), Severity::kWarning,
-                           fmt::format("bulge name \"{}\" is also used by the bulge at line {}",
-                                       later.name, first.name_line),
-                           later.name, later.code));
+    const std::size_t count = definitions.size();
+    if (count < 2) return;
+    const std::size_t mask = std::bit_ceil(2 * count) - 1;
+    std::vector<std::uint32_t> table(mask + 1, kEmptySlot);
+    for (std::uint32_t i = 0; i < count; ++i) {
+      const std::uint64_t hash = name_hashes_[i];
+      for (std::size_t slot = hash & mask;; slot = (slot + 1) & mask) {
+        const std::uint32_t first = table[slot];
+        if (first == kEmptySlot) {
+          table[slot] = i;
           break;
         }
+        if (name_hashes_[first] != hash || definitions[first].name != definitions[i].name) {
+          continue;
+        }
+        const Definition& later = definitions[i];
+        const AcceptedDefinition& again = accepted_[i];
+        result_.diagnostics.push_back(
+            diagnosticAt(placeAt(again.name_offset, again.name_line), Severity::kWarning,
+                         fmt::format("bulge name \"{}\" is also used by the bulge at line {}",
+                                     later.name, accepted_[first].name_line),
+                         later.name, later.code));
+        break;
       }
-      group = group_end;
     }
   }
 
@@ -599,7 +611,7 @@ class Reader {
   std::int32_t max_code_read_ = 0;            // of every definition whose code was read
   std::vector<std::int32_t> skipped_codes_;   // read in definitions that were then skipped
   std::vector<AcceptedDefinition> accepted_;  // one per definition, in step
-  std::vector<KeyedIndex> name_keys_;         // (hash of the name, index), one per definition
+  std::vector<std::uint64_t> name_hashes_;    // of each definition's name, in step
   bool codes_ascending_ = true;
   // Reused from one definition to the next, so that each section costs one exact allocation.
   std::vector<Keypoint> keypoints_;
