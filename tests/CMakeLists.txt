@@ -9,7 +9,7 @@ target_include_directories(bulgekit_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_D
 target_compile_definitions(bulgekit_test_support PUBLIC
   BULGEKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}" BULGEKIT_BINARY_DIR="${PROJECT_BINARY_DIR}"
   BULGE_EXECUTABLE="$<TARGET_FILE:bulge>")
-target_link_libraries(bulgekit_test_support PUBLIC bulgekit::bulgekit GTest::gtest rapidcheck)
+target_link_libraries(bulgekit_test_support PUBLIC bulgekit::bulgekit GTest::gtest rapidcheck PkgConfig::CAIRO)
 
 # One executable per test file, so that one part's tests build and fail alone.
 file(GLOB UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)

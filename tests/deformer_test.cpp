@@ -582,6 +582,66 @@ TEST(Deformer, BindingOnAPoolMatchesBindingAlone) {
   }
 }
 
+// Binding lists a field's triangles by scanning only the stretches of
+// triangles whose corners can reach it, and splits the sums between threads
+// where the lists fall: neither may change what is computed.
+TEST(Deformer, NormalDeltasDoNotDependOnTriangleOrderThreadsOrDenseFields) {
+  const int joints = 12;
+  Skeleton skeleton = chain(straightFrames(joints, {0, 0, 0}, {0, 1, 0}, {0, 0, 1}, 1.0));
+  skeleton.joints[5].bulge = bulge(7, 1.0, 0.0);
+  Cylinder c;
+  c.segments = 64;
+  // 42240 vertices, 84k triangles; the bulge's 7.8k moved triangles are
+  // enough for two threads to split them.
+  for (int r = 0; r < 660; ++r) c.rings.push_back(r / 60.0);
+  SkinnedMesh mesh = cylinderMesh(c);
+  for (std::size_t v = 0; v < mesh.vertexCount(); ++v) {
+    mesh.joints[4 * v] =
+        static_cast<std::uint16_t>(std::min(joints - 2, static_cast<int>(v / 3840)));
+  }
+  const Catalogue catalogue = catalogueOf({oneSection({{0, 0, 0.1}, {0.5, 0.5, 0.3}, {1, 1, 0}})});
+  const BindResult alone = bindOk(skeleton, mesh, catalogue);
+  ASSERT_EQ(alone.bound.fields.size(), 1u);
+  const BulgeField& field = alone.bound.fields[0];
+  EXPECT_EQ(field.vertex_count, 3840u);
+  std::size_t turned = 0;
+  for (std::size_t v = 0; v < mesh.vertexCount(); ++v) {
+    if (length(vertex(field.normal_deltas, v)) > 1e-6) ++turned;
+  }
+  EXPECT_GT(turned, 3800u);
+
+  ThreadPool pool(2);
+  BindOptions options;
+  options.pool = &pool;
+  const BindResult pooled = bindMesh(skeleton, mesh, catalogue, options);
+  EXPECT_EQ(pooled.bound.fields[0].position_deltas, field.position_deltas);
+  EXPECT_EQ(pooled.bound.fields[0].normal_deltas, field.normal_deltas);
+
+  // Without dense fields the frame data are the same bits.
+  options.dense_fields = false;
+  const BindResult sparse = bindMesh(skeleton, mesh, catalogue, options);
+  const Frame dense_frame = deform(alone.bound, bindPose(joints));
+  const Frame sparse_frame = deform(sparse.bound, bindPose(joints));
+  EXPECT_EQ(dense_frame.positions, sparse_frame.positions);
+  EXPECT_EQ(dense_frame.normals, sparse_frame.normals);
+
+  // Triangles in random order: every stretch of them reaches every vertex.
+  // The sums are added in another order, so equal up to rounding.
+  SkinnedMesh shuffled = mesh;
+  std::vector<std::size_t> triangles(mesh.indices.size() / 3);
+  for (std::size_t t = 0; t < triangles.size(); ++t) triangles[t] = t;
+  std::shuffle(triangles.begin(), triangles.end(), std::mt19937(4));
+  for (std::size_t t = 0; t < triangles.size(); ++t) {
+    std::copy_n(&mesh.indices[3 * triangles[t]], 3, &shuffled.indices[3 * t]);
+  }
+  const BindResult reordered = bindMesh(skeleton, shuffled, catalogue, BindOptions{});
+  EXPECT_EQ(reordered.bound.fields[0].position_deltas, field.position_deltas);
+  for (std::size_t v = 0; v < mesh.vertexCount(); ++v) {
+    expectNear(vertex(reordered.bound.fields[0].normal_deltas, v), vertex(field.normal_deltas, v),
+               1e-5);
+  }
+}
+
 // ---------------------------------------------------------------------------
 // Kernels and threads
 

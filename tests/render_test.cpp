@@ -3,7 +3,6 @@
 // and the scene-level pictures (compare layout, refusals).
 #include "bulgekit/render.h"
 
-#include <cairo/cairo.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -18,63 +17,13 @@
 #include "bulgekit/profile.h"
 #include "bulgekit/scene.h"
 #include "bulgekit/scene_render.h"
+#include "png_decode.h"
 
 namespace bulgekit {
 namespace {
 
-struct Decoded {
-  int width = 0;
-  int height = 0;
-  std::vector<std::uint8_t> rgba;  // straight alpha
-  [[nodiscard]] const std::uint8_t* at(int x, int y) const {
-    return &rgba[(static_cast<std::size_t>(y) * width + x) * 4];
-  }
-};
-
-struct PngReader {
-  const std::vector<std::uint8_t>* bytes;
-  std::size_t offset = 0;
-};
-
-cairo_status_t readPng(void* closure, unsigned char* data, unsigned int length) {
-  auto* reader = static_cast<PngReader*>(closure);
-  if (reader->offset + length > reader->bytes->size()) return CAIRO_STATUS_READ_ERROR;
-  std::memcpy(data, reader->bytes->data() + reader->offset, length);
-  reader->offset += length;
-  return CAIRO_STATUS_SUCCESS;
-}
-
-// Decodes with cairo; colours are un-premultiplied so that they can be compared.
-Decoded decodePng(const std::vector<std::uint8_t>& bytes) {
-  PngReader reader{&bytes};
-  cairo_surface_t* surface = cairo_image_surface_create_from_png_stream(readPng, &reader);
-  Decoded out;
-  if (cairo_surface_status(surface) == CAIRO_STATUS_SUCCESS) {
-    out.width = cairo_image_surface_get_width(surface);
-    out.height = cairo_image_surface_get_height(surface);
-    const int stride = cairo_image_surface_get_stride(surface);
-    const unsigned char* data = cairo_image_surface_get_data(surface);
-    out.rgba.resize(static_cast<std::size_t>(out.width) * out.height * 4);
-    for (int y = 0; y < out.height; ++y) {
-      const auto* row = reinterpret_cast<const std::uint32_t*>(data + y * stride);
-      for (int x = 0; x < out.width; ++x) {
-        const std::uint32_t argb = row[x];
-        const std::uint32_t a = argb >> 24;
-        auto un = [a](std::uint32_t c) {
-          return static_cast<std::uint8_t>(
-              a == 0 ? 0 : std::min<std::uint32_t>(255, (c * 255 + a / 2) / a));
-        };
-        std::uint8_t* p = &out.rgba[(static_cast<std::size_t>(y) * out.width + x) * 4];
-        p[0] = un((argb >> 16) & 0xFF);
-        p[1] = un((argb >> 8) & 0xFF);
-        p[2] = un(argb & 0xFF);
-        p[3] = static_cast<std::uint8_t>(a);
-      }
-    }
-  }
-  cairo_surface_destroy(surface);
-  return out;
-}
+using Decoded = testing::DecodedPng;
+using testing::decodePng;
 
 Decoded decodeRender(const Image& image) {
   const PngResult png = encodePng(image);
