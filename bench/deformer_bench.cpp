@@ -9,7 +9,8 @@
 //   BM_FrameBoundMixedJoints/...   the mixed mesh's bytes (its order is cut into short runs,
 //                                  so they include each vertex's original index)
 //   BM_FrameBoundBulge16/threads:N the same plus the 16 bulge fields' bytes in
-//   BM_Bind/threads:N              binding 1M vertices, one bulged joint
+//   BM_Bind/threads:N              binding 1M vertices, one bulged joint, freed pages kept
+//   BM_BindColdPages/threads:N     the same with fresh pages from the kernel every time
 //   BM_BindAllVertices/threads:N   the same when every vertex is under the bulge
 //
 // Targets: NoBulge/1 >= 0.5 x Bound/1 in speed; Bulge16 <= 1.25 x NoBulge in
@@ -31,6 +32,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_support.h"
 #include "bulgekit/deformer.h"
 #include "bulgekit/thread_pool.h"
 
@@ -354,7 +356,7 @@ void BM_FrameBoundBulge16(benchmark::State& state) {
 // Binding the frame's mesh (1M vertices, 64 joints, 2M triangles) with one
 // bulged joint, as a bake would: dense morph-target fields are produced. The
 // joint's bulge covers the vertices that weigh on it (1/16 of the mesh).
-void BM_Bind(benchmark::State& state) {
+void runBind(benchmark::State& state) {
   static const SkinnedMesh mesh = frameMesh();
   static const Skeleton skeleton = [] {
     Skeleton s = chainSkeleton(kJoints);
@@ -374,6 +376,20 @@ void BM_Bind(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(result);
   }
+}
+
+// Binding as a long-running process (bulge serve) rebinds: the allocator
+// keeps the pages an earlier bind freed, as in the format benchmarks.
+void BM_Bind(benchmark::State& state) {
+  const bench::KeepFreedPages keep;
+  runBind(state);
+}
+
+// The same with every bind's ~80 MB of output supplied by the kernel anew, as
+// in a one-shot `bulge bake`: on a virtual machine, page faults and zeroing
+// cost about as much as the binding itself, and vary with the host's load.
+void BM_BindColdPages(benchmark::State& state) {
+  runBind(state);
 }
 
 // The worst case: every one of the 1M vertices weighs on the bulged joint,
@@ -422,6 +438,7 @@ BENCHMARK(BM_FrameNoBulgeMixedJoints)->Apply(threadArgs);
 BENCHMARK(BM_FrameBoundBulge16)->Apply(threadArgs);
 BENCHMARK(BM_FrameBulge16)->Apply(threadArgs);
 BENCHMARK(BM_Bind)->Apply(threadArgs);
+BENCHMARK(BM_BindColdPages)->Apply(threadArgs);
 BENCHMARK(BM_BindAllVertices)->Apply(threadArgs);
 
 }  // namespace

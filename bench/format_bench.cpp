@@ -12,8 +12,6 @@
 // which on a virtual machine costs several times the whole parse and says
 // nothing about the reader. BM_ReadCatalogueColdPages keeps that cost in, so
 // that it stays visible.
-#include <malloc.h>
-
 #include <benchmark/benchmark.h>
 
 #include <charconv>
@@ -25,6 +23,7 @@
 #include <string_view>
 #include <vector>
 
+#include "bench_support.h"
 #include "bulgekit/format.h"
 
 namespace {
@@ -109,23 +108,6 @@ const NumberSpans& numberSpans() {
   return spans;
 }
 
-// glibc's settings for the duration of a benchmark: freed pages stay with the
-// process instead of going back to the kernel. Restored to glibc's initial
-// thresholds afterwards so that later benchmarks start as they would alone.
-class KeepFreedPages {
- public:
-  KeepFreedPages() {
-    mallopt(M_MMAP_THRESHOLD, 1 << 30);
-    mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  }
-  ~KeepFreedPages() {
-    mallopt(M_MMAP_THRESHOLD, 128 * 1024);
-    mallopt(M_TRIM_THRESHOLD, 128 * 1024);
-  }
-  KeepFreedPages(const KeepFreedPages&) = delete;
-  KeepFreedPages& operator=(const KeepFreedPages&) = delete;
-};
-
 void readRepeatedly(benchmark::State& state) {
   const std::string& text = catalogueText();
   std::size_t definitions = 0;
@@ -147,7 +129,7 @@ void BM_ReadCatalogueColdPages(benchmark::State& state) {
 BENCHMARK(BM_ReadCatalogueColdPages)->Unit(benchmark::kMillisecond);
 
 void BM_ReadCatalogue(benchmark::State& state) {
-  const KeepFreedPages keep;
+  const bulgekit::bench::KeepFreedPages keep;
   readRepeatedly(state);
 }
 BENCHMARK(BM_ReadCatalogue)->Unit(benchmark::kMillisecond);

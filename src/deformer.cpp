@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -159,6 +160,11 @@ constexpr std::uint32_t kRangeGap = 32;
 // floats place them no closer, and their outward direction is undefined.
 constexpr double kOnAxis = 1e-6;
 constexpr double kDegrees = 180.0 / std::numbers::pi;
+// A vertex's state while one field is bound: it has a position delta (its
+// weight on the joint is positive), and it is a corner of a triangle that
+// moves, so it has a normal delta.
+constexpr std::uint8_t kMoves = 1;
+constexpr std::uint8_t kTurns = 2;
 
 Vec3 sub(const Vec3& a, const Vec3& b) {
   return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
@@ -247,7 +253,37 @@ struct FieldSetup {
   CompiledDefinition definition;
 };
 
-std::optional<std::string> checkMesh(const Skeleton& skeleton, const SkinnedMesh& mesh) {
+// Triangles are visited in stretches of kStretch consecutive triangles; a
+// stretch's bounds are the lowest and highest index of its corners.
+constexpr std::size_t kStretch = 4096;
+struct Stretch {
+  std::uint32_t low = 0;
+  std::uint32_t high = 0;  // inclusive
+};
+
+// The lowest and highest of `count` indices. Baseline x86-64 has no unsigned
+// 32-bit min and max (SSE4.1 added them) and emulates each in several
+// instructions; this pass reads every index of the mesh, so it gets an AVX2
+// clone, picked at run time like the frame's kernels.
+#if defined(__x86_64__)
+#define BULGEKIT_INDEX_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define BULGEKIT_INDEX_CLONES
+#endif
+BULGEKIT_INDEX_CLONES Stretch indexBounds(const std::uint32_t* indices, std::size_t count) {
+  std::uint32_t low = std::numeric_limits<std::uint32_t>::max();
+  std::uint32_t high = 0;
+  for (std::size_t i = 0; i < count; ++i) {
+    low = std::min(low, indices[i]);
+    high = std::max(high, indices[i]);
+  }
+  return {low, high};
+}
+
+// Checks the mesh's sizes and indices; `stretches` gets the bounds of every
+// stretch of triangles, found in the pass that checks the indices anyway.
+std::optional<std::string> checkMesh(const Skeleton& skeleton, const SkinnedMesh& mesh,
+                                     ThreadPool* pool, std::vector<Stretch>& stretches) {
   if (mesh.positions.size() % 3 != 0) return "the mesh's positions are not 3 floats per vertex";
   const std::size_t n = mesh.vertexCount();
   if (n >= std::numeric_limits<std::uint32_t>::max()) return "the mesh has too many vertices";
@@ -265,25 +301,38 @@ std::optional<std::string> checkMesh(const Skeleton& skeleton, const SkinnedMesh
   }
   if (mesh.indices.size() % 3 != 0) return "the mesh's indices are not 3 per triangle";
   // Reductions without early exits, so that the compiler vectorises them:
-  // a million-vertex mesh has millions of indices and slots.
+  // a million-vertex mesh has millions of indices.
+  const std::size_t triangles = mesh.indices.empty() ? n / 3 : mesh.indices.size() / 3;
+  stretches.resize((triangles + kStretch - 1) / kStretch);
+  forChunks(pool, stretches.size(), 16, [&](std::size_t first_stretch, std::size_t last_stretch) {
+    for (std::size_t k = first_stretch; k < last_stretch; ++k) {
+      const std::size_t first = 3 * k * kStretch;
+      const std::size_t last = 3 * std::min(triangles, (k + 1) * kStretch);
+      stretches[k] = mesh.indices.empty() ? Stretch{static_cast<std::uint32_t>(first),
+                                                    static_cast<std::uint32_t>(last - 1)}
+                                          : indexBounds(mesh.indices.data() + first, last - first);
+    }
+  });
   std::uint32_t largest = 0;
-  for (std::uint32_t index : mesh.indices) largest = std::max(largest, index);
+  for (const Stretch& stretch : stretches) largest = std::max(largest, stretch.high);
   if (!mesh.indices.empty() && largest >= n) return "the mesh has a triangle index out of range";
   if (skeleton.joints.size() > 65536) return "the skeleton has more than 65536 joints";
+  // Slots that weigh on a joint the skeleton lacks are found by scanVertices,
+  // which reads every slot anyway (see strayJoint).
+  return std::nullopt;
+}
+
+// The fault for the first slot with a non-zero weight on a joint the
+// skeleton lacks; only called once scanVertices has seen that there is one.
+std::string strayJoint(const Skeleton& skeleton, const SkinnedMesh& mesh) {
   const std::size_t joints = skeleton.joints.size();
-  bool stray = false;
-  for (std::size_t s = 0; s < slots; ++s) {
-    stray |= mesh.joints[s] >= joints && mesh.weights[s] != 0;
-  }
-  if (stray) {
-    for (std::size_t s = 0; s < slots; ++s) {
-      if (mesh.joints[s] >= joints && mesh.weights[s] != 0) {
-        return "vertex " + std::to_string(s / static_cast<std::size_t>(mesh.influences)) +
-               " weighs on joint " + std::to_string(mesh.joints[s]) + ", which the skeleton lacks";
-      }
+  for (std::size_t s = 0; s < mesh.joints.size(); ++s) {
+    if (mesh.joints[s] >= joints && mesh.weights[s] != 0) {
+      return "vertex " + std::to_string(s / static_cast<std::size_t>(mesh.influences)) +
+             " weighs on joint " + std::to_string(mesh.joints[s]) + ", which the skeleton lacks";
     }
   }
-  return std::nullopt;
+  return "a vertex weighs on a joint the skeleton lacks";
 }
 
 // The bulge of joint `j` resolved against the skeleton and catalogue, or the
@@ -483,16 +532,118 @@ void addOwned(float* sums, std::uint8_t* touched, std::uint32_t low, std::uint32
   }
 }
 
+// A triangle's corners, by original vertex index.
+std::array<std::uint32_t, 3> corners(const SkinnedMesh& mesh, std::size_t t) {
+  if (mesh.indices.empty()) {
+    const auto base = static_cast<std::uint32_t>(3 * t);
+    return {base, base + 1, base + 2};
+  }
+  return {mesh.indices[3 * t], mesh.indices[3 * t + 1], mesh.indices[3 * t + 2]};
+}
+
+// Prefix counts of the 64-vertex blocks with a vertex whose flags have any
+// of `bits`: block b has one when at[b + 1] > at[b].
+std::vector<std::uint32_t> flaggedBlocks(const std::uint8_t* flags, std::size_t n,
+                                         std::uint8_t bits) {
+  const std::size_t blocks = (n + 63) / 64;
+  std::vector<std::uint32_t> at(blocks + 1, 0);
+  for (std::size_t b = 0; b < blocks; ++b) {
+    std::uint8_t any = 0;
+    for (std::size_t v = 64 * b; v < std::min(n, 64 * b + 64); ++v) any |= flags[v];
+    at[b + 1] = at[b] + ((any & bits) != 0 ? 1 : 0);
+  }
+  return at;
+}
+
+// The triangles with a corner whose flags have any of `bits`, ascending.
+// These passes were most of a field's normal work: each thread scanned every
+// triangle, though most are far from any one bulge. Now a stretch of
+// triangles is skipped when no vertex between its bounds is flagged (none of
+// its triangles can then have a flagged corner, so the list is unchanged);
+// on a mesh whose triangles reference nearby vertices, as modellers' and
+// exporters' meshes do, that is all stretches but those around the bulge. A
+// stretch that is scanned costs three index loads, three byte loads and a
+// well-predicted branch per triangle. Threads take disjoint stretches and
+// the stretches' lists are joined in order, so the list is the same for any
+// thread count.
+std::vector<std::uint32_t> flaggedTriangles(const SkinnedMesh& mesh,
+                                            const std::vector<Stretch>& stretches,
+                                            const std::uint8_t* flags, std::uint8_t bits,
+                                            ThreadPool* pool) {
+  const std::size_t triangles = triangleCount(mesh);
+  const std::vector<std::uint32_t> blocks = flaggedBlocks(flags, mesh.vertexCount(), bits);
+  std::vector<std::vector<std::uint32_t>> found(stretches.size());
+  const std::uint32_t* indices = mesh.indices.empty() ? nullptr : mesh.indices.data();
+  forChunks(pool, stretches.size(), 8, [&](std::size_t first, std::size_t last) {
+    for (std::size_t k = first; k < last; ++k) {
+      if (blocks[stretches[k].high / 64 + 1] == blocks[stretches[k].low / 64]) continue;
+      std::vector<std::uint32_t>& out = found[k];
+      const std::size_t end = std::min(triangles, (k + 1) * kStretch);
+      for (std::size_t t = k * kStretch; t < end; ++t) {
+        const std::uint8_t any =
+            indices != nullptr
+                ? flags[indices[3 * t]] | flags[indices[3 * t + 1]] | flags[indices[3 * t + 2]]
+                : flags[3 * t] | flags[3 * t + 1] | flags[3 * t + 2];
+        if (any & bits) out.push_back(static_cast<std::uint32_t>(t));
+      }
+    }
+  });
+  std::size_t total = 0;
+  for (const auto& part : found) total += part.size();
+  std::vector<std::uint32_t> list;
+  list.reserve(total);
+  for (const auto& part : found) list.insert(list.end(), part.begin(), part.end());
+  return list;
+}
+
+// Calls fn(a, b, c, low, high) for the listed triangles (ascending) with a
+// corner in [low, high), threads owning disjoint vertex ranges, like
+// forTrianglesByOwner: each vertex's sums are still added in triangle order
+// by one thread, so the bits do not depend on the thread count (nor on where
+// the ranges split). The splits are taken at the list's quantiles (the first
+// corner of its k-th part's first triangle) rather than at n · k / parts: a
+// bulge covers some stretch of the mesh, and even splits of the whole mesh
+// would leave one thread most of the work.
+template <class Fn>
+void forListedByOwner(const SkinnedMesh& mesh, const std::vector<std::uint32_t>& list,
+                      ThreadPool* pool, Fn&& fn) {
+  const auto n = static_cast<std::uint32_t>(mesh.vertexCount());
+  // Short lists are not worth waking a thread for.
+  const std::size_t parts = pool != nullptr && list.size() >= 4096 ? pool->threadCount() : 1;
+  std::vector<std::uint32_t> splits(parts + 1, n);
+  splits[0] = 0;
+  for (std::size_t k = 1; k < parts; ++k) {
+    splits[k] = std::clamp(corners(mesh, list[k * list.size() / parts])[0], splits[k - 1], n);
+  }
+  forChunks(parts > 1 ? pool : nullptr, parts, 1,
+            [&](std::size_t first_part, std::size_t last_part) {
+              for (std::size_t part = first_part; part < last_part; ++part) {
+                const std::uint32_t low = splits[part];
+                const std::uint32_t high = splits[part + 1];
+                for (std::uint32_t t : list) {
+                  const auto [a, b, c] = corners(mesh, t);
+                  const bool mine =
+                      (a >= low && a < high) || (b >= low && b < high) || (c >= low && c < high);
+                  if (mine) fn(a, b, c, low, high);
+                }
+              }
+            });
+}
+
 Vec3 faceNormal(const float* positions, std::uint32_t a, std::uint32_t b, std::uint32_t c) {
   const Vec3 pa = load3(positions + 3 * std::size_t{a});
   return cross(sub(load3(positions + 3 * std::size_t{b}), pa),
                sub(load3(positions + 3 * std::size_t{c}), pa));
 }
 
-Vec3 displacedFaceNormal(const float* positions, const float* deltas, std::uint32_t a,
-                         std::uint32_t b, std::uint32_t c) {
+// `deltas` is read only where `state` has kMoves (elsewhere the field is
+// zero and the array may be unwritten); +0 is added there, as a cleared array
+// would add.
+Vec3 displacedFaceNormal(const float* positions, const float* deltas, const std::uint8_t* state,
+                         std::uint32_t a, std::uint32_t b, std::uint32_t c) {
   auto at = [&](std::uint32_t v) {
-    return add(load3(positions + 3 * std::size_t{v}), load3(deltas + 3 * std::size_t{v}));
+    const Vec3 delta = state[v] & kMoves ? load3(deltas + 3 * std::size_t{v}) : Vec3{};
+    return add(load3(positions + 3 * std::size_t{v}), delta);
   };
   const Vec3 pa = at(a);
   return cross(sub(at(b), pa), sub(at(c), pa));
@@ -504,9 +655,9 @@ Vec3 unit(const Vec3& v) {
 }
 
 // Maximal stretches of internal order over which `flag` (original order) is
-// set, merging stretches less than kRangeGap apart.
+// non-zero, merging stretches less than kRangeGap apart.
 std::vector<FieldRange> flaggedRanges(const Buffer<std::uint32_t>& order,
-                                      const std::vector<std::uint8_t>& flag) {
+                                      const std::uint8_t* flag) {
   std::vector<FieldRange> ranges;
   const auto n = static_cast<std::uint32_t>(order.size());
   std::size_t offset = 0;
@@ -530,8 +681,9 @@ std::vector<FieldRange> flaggedRanges(const Buffer<std::uint32_t>& order,
 // up to rounding. Unused slots may name any joint, even none of the skin's.
 // Each slot is packed into one integer key (joint, unused, weight bits) and
 // the keys sorted by a branch-free network: this runs once per vertex.
-void canonicalSlots(const std::uint16_t* joints, const float* weights, std::size_t influences,
-                    std::size_t joint_count, std::uint16_t* joints_out, float* weights_out) {
+[[gnu::always_inline]] inline void canonicalSlots(const std::uint16_t* joints, const float* weights,
+                                                  std::size_t influences, std::size_t joint_count,
+                                                  std::uint16_t* joints_out, float* weights_out) {
   std::uint32_t lowest = std::numeric_limits<std::uint32_t>::max();
   for (std::size_t s = 0; s < influences; ++s) {
     if (weights[s] != 0) lowest = std::min<std::uint32_t>(lowest, joints[s]);
@@ -570,31 +722,207 @@ void canonicalSlots(const std::uint16_t* joints, const float* weights, std::size
   }
 }
 
-// Internal order: vertices stably sorted by the joint they weigh on most, so
-// that each bulged joint's vertices lie together and its field is stored as a
-// few contiguous ranges (a counting sort: linear time).
-Buffer<std::uint32_t> boneOrder(const SkinnedMesh& mesh, std::size_t joint_count,
-                                ThreadPool* pool) {
+// canonicalSlots for 4 influences, the usual case, without a branch: it runs
+// once per vertex, and the float compares of the general version (which must
+// treat NaN as used) cost two branches a slot. A weight is used when its bits
+// are neither +0 nor −0, which is what `weight != 0` says, NaN included, so
+// the result is the same.
+void canonicalSlots4(const std::uint16_t* joints, const float* weights, std::size_t joint_count,
+                     std::uint16_t* joints_out, float* weights_out) {
+  std::uint32_t bits[4];
+  std::memcpy(bits, weights, sizeof bits);
+  bool used[4];
+  std::uint32_t lowest = std::numeric_limits<std::uint32_t>::max();
+  for (int s = 0; s < 4; ++s) {
+    used[s] = (bits[s] << 1) != 0;
+    lowest = std::min(
+        lowest, used[s] ? std::uint32_t{joints[s]} : std::numeric_limits<std::uint32_t>::max());
+  }
+  if (lowest >= joint_count) lowest = 0;
+  std::uint64_t keys[4];
+  for (int s = 0; s < 4; ++s) {
+    const std::uint64_t joint = used[s] ? joints[s] : lowest;
+    keys[s] = joint << 33 | std::uint64_t{used[s] ? 0u : 1u} << 32 | bits[s];
+  }
+  auto exchange = [&](int a, int b) {
+    const std::uint64_t low = std::min(keys[a], keys[b]);
+    keys[b] = std::max(keys[a], keys[b]);
+    keys[a] = low;
+  };
+  exchange(0, 1);
+  exchange(2, 3);
+  exchange(0, 2);
+  exchange(1, 3);
+  exchange(1, 2);
+  for (int s = 0; s < 4; ++s) {
+    joints_out[s] = static_cast<std::uint16_t>(keys[s] >> 33);
+    const auto out = static_cast<std::uint32_t>(keys[s]);
+    std::memcpy(&weights_out[s], &out, sizeof out);
+  }
+}
+
+// Vertices are scanned and sorted in chunks of this many, each chunk with
+// its own counts, so that threads can share the sort.
+constexpr std::size_t kSortChunk = 65536;
+
+// What one pass over every vertex's slots finds: the joint each vertex weighs
+// on most and how many vertices of each chunk weigh most on each joint (for
+// the internal order), whether it names a bulged joint in any slot, and
+// whether any slot weighs on a joint the skeleton lacks. One pass instead of
+// three (the mesh check, the sort and each field's search for its vertices),
+// because on a million-vertex mesh each pass over the 24 bytes of slots per
+// vertex costs several milliseconds.
+struct VertexScan {
+  std::size_t sort_joints = 1;  // joints the sort counts: the skeleton's, at least 1
+  Buffer<std::uint16_t> dominant;
+  std::vector<std::uint32_t> counts;  // chunk c, joint j at c · sort_joints + j
+  // Non-zero where some slot names a bulged joint: a superset of the vertices
+  // any field moves (a field's weight sums its joint's slots, so a vertex
+  // that names none of them has weight 0 on all), so the fields' passes only
+  // evaluate these.
+  Buffer<std::uint8_t> bulged;
+  bool stray = false;
+};
+
+// scanVertices over vertices [first, last); kInfluences is the count of
+// influences when it is the usual 4 (so the slot loop unrolls), 0 otherwise.
+// Everything is read through local pointers: the byte stores may alias
+// anything, and would otherwise make the compiler reload every vector's data
+// pointer for every vertex. Returns whether a slot weighs on a joint the
+// skeleton lacks.
+template <std::size_t kInfluences>
+bool scanChunk(const SkinnedMesh& mesh, std::size_t first, std::size_t last, std::size_t influences,
+               std::size_t joint_count, const std::uint8_t* is_bulged, VertexScan& scan,
+               std::uint32_t* counts) {
+  const std::size_t slots = kInfluences != 0 ? kInfluences : influences;
+  const float* weights = mesh.weights.data();
+  const std::uint16_t* joints = mesh.joints.data();
+  std::uint16_t* dominant = scan.dominant.data();
+  std::uint8_t* bulged = scan.bulged.data();
+  const std::size_t sort_joints = scan.sort_joints;
+  bool stray = false;
+  for (std::size_t v = first; v < last; ++v) {
+    const float* w = weights + v * slots;
+    const std::uint16_t* j = joints + v * slots;
+    std::size_t best = 0;
+    std::uint8_t named = 0;
+    for (std::size_t s = 0; s < slots; ++s) {
+      if (w[s] > w[best]) best = s;
+      named |= is_bulged[j[s]];
+      std::uint32_t bits;
+      std::memcpy(&bits, &w[s], sizeof bits);
+      // (bits << 1) != 0 is w[s] != 0 (NaN included) without a branch.
+      stray |= j[s] >= joint_count && (bits << 1) != 0;
+    }
+    const std::uint16_t joint = j[best] < sort_joints ? j[best] : 0;
+    dominant[v] = joint;
+    ++counts[joint];
+    bulged[v] = named;
+  }
+  return stray;
+}
+
+VertexScan scanVertices(const SkinnedMesh& mesh, std::size_t joint_count,
+                        const std::vector<std::uint8_t>& is_bulged, ThreadPool* pool) {
   const std::size_t n = mesh.vertexCount();
   const auto influences = static_cast<std::size_t>(mesh.influences);
-  Buffer<std::uint16_t> dominant(n);
-  forChunks(pool, n, 65536, [&](std::size_t first, std::size_t last) {
-    for (std::size_t v = first; v < last; ++v) {
-      const float* w = &mesh.weights[v * influences];
-      std::size_t best = 0;
-      for (std::size_t s = 1; s < influences; ++s) {
-        if (w[s] > w[best]) best = s;
-      }
-      const std::uint16_t joint = mesh.joints[v * influences + best];
-      dominant[v] = joint < joint_count ? joint : 0;
+  VertexScan scan;
+  // Joints the skeleton lacks sort as joint 0 (a skeleton without joints
+  // still has that one).
+  scan.sort_joints = std::max<std::size_t>(joint_count, 1);
+  scan.dominant = Buffer<std::uint16_t>(n);
+  scan.bulged = Buffer<std::uint8_t>(n);
+  const std::size_t chunks = (n + kSortChunk - 1) / kSortChunk;
+  scan.counts.assign(chunks * scan.sort_joints, 0);
+  std::vector<std::uint8_t> stray(chunks, 0);
+  forChunks(pool, n, kSortChunk, [&](std::size_t first, std::size_t last) {
+    std::uint32_t* counts = scan.counts.data() + first / kSortChunk * scan.sort_joints;
+    const bool chunk_stray =
+        influences == 4
+            ? scanChunk<4>(mesh, first, last, 4, joint_count, is_bulged.data(), scan, counts)
+            : scanChunk<0>(mesh, first, last, influences, joint_count, is_bulged.data(), scan,
+                           counts);
+    stray[first / kSortChunk] = chunk_stray ? 1 : 0;
+  });
+  scan.stray = std::find(stray.begin(), stray.end(), 1) != stray.end();
+  return scan;
+}
+
+// sortVertices over vertices [first, last), `slot` the chunk's next
+// internal index per joint; kInfluences and the local pointers as in
+// scanChunk (memcpy counts as a byte store).
+template <std::size_t kInfluences, class RestNormal>
+void sortChunk(const SkinnedMesh& mesh, std::size_t first, std::size_t last, std::size_t influences,
+               std::size_t joint_count, const VertexScan& scan, const RestNormal& restNormal,
+               std::uint32_t* slot, BoundData& data) {
+  const std::size_t slots = kInfluences != 0 ? kInfluences : influences;
+  const float* positions = mesh.positions.data();
+  const float* normals = mesh.normals.empty() ? nullptr : mesh.normals.data();
+  const std::uint16_t* joints = mesh.joints.data();
+  const float* weights = mesh.weights.data();
+  const std::uint16_t* dominant = scan.dominant.data();
+  std::uint32_t* order = data.order.data();
+  float* positions_out = data.positions.data();
+  float* normals_out = data.normals.data();
+  std::uint16_t* joints_out = data.joints.data();
+  float* weights_out = data.weights.data();
+  for (std::size_t v = first; v < last; ++v) {
+    const std::size_t i = slot[dominant[v]]++;
+    order[i] = static_cast<std::uint32_t>(v);
+    std::memcpy(positions_out + 3 * i, positions + 3 * v, 3 * sizeof(float));
+    if (normals != nullptr) {
+      std::memcpy(normals_out + 3 * i, normals + 3 * v, 3 * sizeof(float));
+    } else {
+      store3(normals_out + 3 * i, restNormal(v));
+    }
+    if constexpr (kInfluences == 4) {
+      canonicalSlots4(joints + 4 * v, weights + 4 * v, joint_count, joints_out + 4 * i,
+                      weights_out + 4 * i);
+    } else {
+      canonicalSlots(joints + v * slots, weights + v * slots, slots, joint_count,
+                     joints_out + i * slots, weights_out + i * slots);
+    }
+  }
+}
+
+// Internal order: vertices stably sorted by the joint they weigh on most, so
+// that each bulged joint's vertices lie together and its field is stored as a
+// few contiguous ranges. A counting sort (linear time) whose scatter also
+// copies each vertex into internal order (positions, normals, canonical
+// slots): the mesh is then read once, front to back, instead of gathered
+// through the order afterwards. Each chunk of the scan starts each joint's
+// vertices where the previous chunks' end, so the order is the same stable
+// one for any thread count, and threads sort chunks of their own.
+template <class RestNormal>
+void sortVertices(const SkinnedMesh& mesh, const VertexScan& scan, std::size_t joint_count,
+                  const RestNormal& restNormal, ThreadPool* pool, BoundData& data) {
+  const std::size_t n = mesh.vertexCount();
+  const auto influences = static_cast<std::size_t>(mesh.influences);
+  const std::size_t sort_joints = scan.sort_joints;
+  const std::size_t chunks = (n + kSortChunk - 1) / kSortChunk;
+  std::vector<std::uint32_t> next(chunks * sort_joints);
+  std::uint32_t at = 0;
+  for (std::size_t j = 0; j < sort_joints; ++j) {
+    for (std::size_t c = 0; c < chunks; ++c) {
+      next[c * sort_joints + j] = at;
+      at += scan.counts[c * sort_joints + j];
+    }
+  }
+  data.order = Buffer<std::uint32_t>(n);
+  data.positions = Buffer<float>(3 * n + kPadFloats);
+  data.normals = Buffer<float>(3 * n + kPadFloats);
+  data.joints = Buffer<std::uint16_t>(influences * n);
+  data.weights = Buffer<float>(influences * n);
+  std::fill_n(data.positions.data() + 3 * n, kPadFloats, 0.0f);
+  std::fill_n(data.normals.data() + 3 * n, kPadFloats, 0.0f);
+  forChunks(pool, n, kSortChunk, [&](std::size_t first, std::size_t last) {
+    std::uint32_t* slot = next.data() + first / kSortChunk * sort_joints;
+    if (influences == 4) {
+      sortChunk<4>(mesh, first, last, 4, joint_count, scan, restNormal, slot, data);
+    } else {
+      sortChunk<0>(mesh, first, last, influences, joint_count, scan, restNormal, slot, data);
     }
   });
-  std::vector<std::uint32_t> start(joint_count + 1, 0);
-  for (std::size_t v = 0; v < n; ++v) ++start[dominant[v] + 1u];
-  for (std::size_t j = 0; j < joint_count; ++j) start[j + 1] += start[j];
-  Buffer<std::uint32_t> order(n);
-  for (std::size_t v = 0; v < n; ++v) order[start[dominant[v]]++] = static_cast<std::uint32_t>(v);
-  return order;
 }
 
 // Splits internal order into pieces over which the original order is
@@ -685,14 +1013,19 @@ void buildPieces(BoundData& data) {
   }
 }
 
-// Copies the ranges of a dense field (original order) into its store. A
+// Copies the ranges of a field (original order) into its store. A
 // compact store keeps (β, γ) per vertex, found back from the delta Δ:
 // α = Δ · a along the bone, the rest outward along d = e − (e · a) a
 // (e = v − J), β = that / |d| and γ = α − β (e · a), so that
-// Δ = β e + γ a.
+// Δ = β e + γ a. `positions` and `normals` are read only where `state` has
+// kMoves and kTurns: elsewhere the delta is zero, which is all a range's gaps
+// hold, so the scratch arrays of a binding without dense fields need not be
+// cleared over the whole mesh. A zero delta goes through the same formula (β
+// can come out as −0), so the bits are those of a cleared array.
 void storeField(const Buffer<std::uint32_t>& order, std::vector<FieldRange> ranges,
-                const float* positions, const float* normals, const SkinnedMesh& mesh,
-                const BulgeField& field, ThreadPool* pool, FieldStore& store) {
+                const float* positions, const float* normals, const std::uint8_t* state,
+                const SkinnedMesh& mesh, const BulgeField& field, ThreadPool* pool,
+                FieldStore& store) {
   std::size_t vertices = 0;
   for (const FieldRange& range : ranges) vertices += range.end - range.begin;
   const std::size_t stride = store.stride();
@@ -721,13 +1054,22 @@ void storeField(const Buffer<std::uint32_t>& order, std::vector<FieldRange> rang
       const Part& part = parts[p];
       std::size_t vertex = part.range->offset + (part.begin - part.range->begin);
       for (std::uint32_t i = part.begin; i < part.end; ++i, ++vertex) {
+        const std::uint8_t flags = state[order[i]];
         const std::size_t from = 3 * std::size_t{order[i]};
-        std::memcpy(&store.normals[3 * vertex], normals + from, 3 * sizeof(float));
+        if (flags & kTurns) {
+          std::memcpy(&store.normals[3 * vertex], normals + from, 3 * sizeof(float));
+        } else {
+          std::fill_n(&store.normals[3 * vertex], 3, 0.0f);
+        }
         if (!store.compact) {
-          std::memcpy(&store.positions[3 * vertex], positions + from, 3 * sizeof(float));
+          if (flags & kMoves) {
+            std::memcpy(&store.positions[3 * vertex], positions + from, 3 * sizeof(float));
+          } else {
+            std::fill_n(&store.positions[3 * vertex], 3, 0.0f);
+          }
           continue;
         }
-        const Vec3 delta = load3(positions + from);
+        const Vec3 delta = flags & kMoves ? load3(positions + from) : Vec3{};
         const double along = dot(delta, field.axis);
         const Vec3 e = sub(load3(&mesh.positions[from]), field.origin);
         const double t = dot(e, field.axis);
@@ -765,7 +1107,8 @@ float* FrameScratch::palette(std::size_t joints) {
 BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh, const Catalogue& catalogue,
                     const BindOptions& options) {
   BindResult result;
-  if (std::optional<std::string> fault = checkMesh(skeleton, mesh)) {
+  std::vector<Stretch> stretches;
+  if (std::optional<std::string> fault = checkMesh(skeleton, mesh, options.pool, stretches)) {
     result.diagnostics.push_back(error("cannot bind the mesh: " + *fault));
     return result;
   }
@@ -778,23 +1121,36 @@ BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh, const Cat
   std::vector<JointPose> poses(joint_count);
   for (std::size_t j = 0; j < joint_count; ++j) poses[j] = bindPose(skeleton.joints[j]);
   std::vector<FieldSetup> setups;
+  std::vector<Diagnostic> faults;
   for (std::size_t j = 0; j < joint_count; ++j) {
     if (!skeleton.joints[j].bulge) continue;
     auto setup = setupField(skeleton, poses, catalogue, static_cast<int>(j));
     if (auto* fault = std::get_if<Diagnostic>(&setup)) {
-      result.diagnostics.push_back(std::move(*fault));
+      faults.push_back(std::move(*fault));
     } else {
       setups.push_back(std::move(std::get<FieldSetup>(setup)));
     }
   }
 
+  // Indexed by any slot's joint (16 bits), so the scan needs no bounds check.
+  std::vector<std::uint8_t> is_bulged(std::size_t{1} << 16, 0);
+  for (const FieldSetup& setup : setups) is_bulged[static_cast<std::size_t>(setup.field.joint)] = 1;
+  VertexScan scan = scanVertices(mesh, joint_count, is_bulged, pool);
+  if (scan.stray) {
+    // A mesh fault is the binding's only diagnostic, as for the other faults
+    // of checkMesh.
+    result.diagnostics.push_back(error("cannot bind the mesh: " + strayJoint(skeleton, mesh)));
+    return result;
+  }
+  result.diagnostics = std::move(faults);
+
   // Area-weighted normal sums of the rest mesh (original order): the base of
   // every normal delta, and the normals of a mesh that has none. For a mesh
   // with normals only the corners near a moved triangle need them, and each
-  // field gathers them there; `rest_epoch` says which field last did.
+  // field sums them there (the rest of the array is never touched, so never
+  // faulted in).
   const bool has_triangles = triangleCount(mesh) > 0;
   Buffer<float> rest_normals;
-  Buffer<std::uint32_t> rest_epoch;
   const bool rest_everywhere = has_triangles && mesh.normals.empty();
   if (has_triangles && (rest_everywhere || !setups.empty())) {
     rest_normals = Buffer<float>(3 * n);
@@ -808,11 +1164,6 @@ BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh, const Cat
                             addOwned(rest_normals.data(), nullptr, low, high, {a, b, c},
                                      faceNormal(mesh.positions.data(), a, b, c));
                           });
-    } else {
-      rest_epoch = Buffer<std::uint32_t>(n);
-      forChunks(pool, n, kGrain, [&](std::size_t first, std::size_t last) {
-        std::fill(rest_epoch.data() + first, rest_epoch.data() + last, 0u);
-      });
     }
   }
   auto restNormal = [&](std::size_t v) {
@@ -822,17 +1173,18 @@ BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh, const Cat
   auto data = std::make_unique<BoundData>();
   data->vertex_count = n;
   data->influences = mesh.influences;
-  data->order = boneOrder(mesh, std::max<std::size_t>(joint_count, 1), pool);
+  sortVertices(mesh, scan, joint_count, restNormal, pool, *data);
+  scan.dominant = Buffer<std::uint16_t>();  // the fields still read scan.bulged
   const Buffer<std::uint32_t>& order = data->order;
-  // Dense scratch (original order) for fields that are not exported.
+  // Dense scratch (original order) for fields that are not exported. Only the
+  // vertices whose state says so are written and read (see storeField).
   Buffer<float> scratch_positions;
   Buffer<float> scratch_normals;
   if (!options.dense_fields && !setups.empty()) {
     scratch_positions = Buffer<float>(3 * n);
     scratch_normals = Buffer<float>(3 * n);
   }
-  std::vector<std::uint8_t> in_field(n);    // stored in the field's ranges
-  std::vector<std::uint8_t> in_normals(n);  // a corner of a triangle that moves
+  Buffer<std::uint8_t> state(setups.empty() ? 0 : n);  // kMoves, kTurns, for the current field
   struct ChunkStats {
     std::size_t count = 0;
     double largest2 = 0;  // the largest |delta|²
@@ -858,24 +1210,31 @@ BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh, const Cat
 
     forChunks(pool, n, kGrain, [&](std::size_t first, std::size_t last) {
       ChunkStats stats;
-      for (std::size_t v = first; v < last; ++v) {
+      std::fill(state.data() + first, state.data() + last, std::uint8_t{0});
+      auto visit = [&](std::size_t v) {
+        if (!scan.bulged[v]) return;
         double w = 0;
         for (std::size_t s = 0; s < influences; ++s) {
           if (mesh.joints[v * influences + s] == joint) w += mesh.weights[v * influences + s];
         }
-        in_normals[v] = 0;
-        if (!zeroed) {
-          std::fill_n(&positions[3 * v], 3, 0.0f);
-          std::fill_n(&normals[3 * v], 3, 0.0f);
-        }
-        in_field[v] = w > 0;
-        if (!(w > 0)) continue;
+        if (!(w > 0)) return;
+        state[v] = kMoves;
         const Vec3 vertex = load3(&mesh.positions[3 * v]);
         const FieldValue value = evaluateField(setup, vertex, w);
         store3(&positions[3 * v], value.delta);
         ++stats.count;
         stats.largest2 = std::max(stats.largest2, dot(value.delta, value.delta));
         stats.compact = stats.compact && compactEnough(value, vertex, origin_size, field.length);
+      };
+      // Most vertices name no bulged joint: skip them eight at a time.
+      for (std::size_t v = first; v < last;) {
+        std::uint64_t eight = 1;
+        if (v + 8 <= last) std::memcpy(&eight, &scan.bulged[v], sizeof eight);
+        if (eight == 0) {
+          v += 8;
+          continue;
+        }
+        for (const std::size_t stop = std::min(last, v + 8); v < stop; ++v) visit(v);
       }
       chunk_stats[first / kGrain] = stats;
     });
@@ -897,76 +1256,67 @@ BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh, const Cat
     }
 
     // Normal deltas: how the area-weighted normal of each corner of a moved
-    // triangle turns when the whole field is applied. First mark those
-    // corners; then, over the triangles around them, gather the rest sums
-    // (unless they are known everywhere) and, in `normals` itself, the sums
-    // of the change; then turn the sums into deltas.
+    // triangle turns when the whole field is applied. Find the moved
+    // triangles and mark their corners (kTurns); find the triangles around
+    // those corners, which are all a corner's rest sum needs (unless the
+    // rest sums are known everywhere); over those lists only, gather the rest
+    // sums and, in `normals` itself, the sums of the change; then turn the
+    // sums into deltas. A vertex's sums are added in triangle order, as a
+    // scan of every triangle would add them.
     if (rest_normals.size() > 0 && field.vertex_count > 0) {
-      const auto epoch = static_cast<std::uint32_t>(f + 1);
-      forTrianglesByOwner(mesh, pool,
-                          [&](std::uint32_t a, std::uint32_t b, std::uint32_t c, std::uint32_t low,
-                              std::uint32_t high) {
-                            if (!(in_field[a] || in_field[b] || in_field[c])) return;
-                            for (std::uint32_t corner : {a, b, c}) {
-                              if (corner >= low && corner < high) in_normals[corner] = 1;
-                            }
-                          });
-      forTrianglesByOwner(
-          mesh, pool,
-          [&](std::uint32_t a, std::uint32_t b, std::uint32_t c, std::uint32_t low,
-              std::uint32_t high) {
-            const bool moves = in_field[a] || in_field[b] || in_field[c];
-            const bool near = in_normals[a] || in_normals[b] || in_normals[c];
-            if (!near) return;
-            const Vec3 rest = faceNormal(mesh.positions.data(), a, b, c);
-            if (!rest_everywhere) {
-              for (std::uint32_t corner : {a, b, c}) {
-                if (corner < low || corner >= high || rest_epoch[corner] == epoch) continue;
-                rest_epoch[corner] = epoch;
-                std::fill_n(&rest_normals[3 * std::size_t{corner}], 3, 0.0f);
-              }
-              addOwned(rest_normals.data(), nullptr, low, high, {a, b, c}, rest);
-            }
-            if (moves) {
-              addOwned(normals, nullptr, low, high, {a, b, c},
-                       sub(displacedFaceNormal(mesh.positions.data(), positions, a, b, c), rest));
-            }
-          });
+      const std::vector<std::uint32_t> moved =
+          flaggedTriangles(mesh, stretches, state.data(), kMoves, pool);
+      // Marking a corner starts its sums: only marked corners' sums are
+      // ever read (the finish below), so the triangles around them add to
+      // marked corners only, and nothing else needs clearing.
+      for (std::uint32_t t : moved) {
+        for (std::uint32_t corner : corners(mesh, t)) {
+          if (state[corner] & kTurns) continue;
+          state[corner] |= kTurns;
+          if (!zeroed) std::fill_n(&normals[3 * std::size_t{corner}], 3, 0.0f);
+          if (!rest_everywhere) std::fill_n(&rest_normals[3 * std::size_t{corner}], 3, 0.0f);
+        }
+      }
+      // Where the rest sums are known everywhere, only moved triangles add
+      // anything; otherwise every triangle at a marked corner adds to its
+      // rest sum.
+      std::vector<std::uint32_t> around;
+      if (!rest_everywhere) around = flaggedTriangles(mesh, stretches, state.data(), kTurns, pool);
+      forListedByOwner(mesh, rest_everywhere ? moved : around, pool,
+                       [&](std::uint32_t a, std::uint32_t b, std::uint32_t c, std::uint32_t low,
+                           std::uint32_t high) {
+                         const Vec3 rest = faceNormal(mesh.positions.data(), a, b, c);
+                         if (!rest_everywhere) {
+                           for (std::uint32_t corner : {a, b, c}) {
+                             if (corner < low || corner >= high || !(state[corner] & kTurns))
+                               continue;
+                             float* at = &rest_normals[3 * std::size_t{corner}];
+                             for (std::size_t k = 0; k < 3; ++k)
+                               at[k] += static_cast<float>(rest[k]);
+                           }
+                         }
+                         // A moved triangle's corners are all marked.
+                         if ((state[a] | state[b] | state[c]) & kMoves) {
+                           addOwned(normals, nullptr, low, high, {a, b, c},
+                                    sub(displacedFaceNormal(mesh.positions.data(), positions,
+                                                            state.data(), a, b, c),
+                                        rest));
+                         }
+                       });
       forChunks(pool, n, kGrain, [&](std::size_t first, std::size_t last) {
         for (std::size_t v = first; v < last; ++v) {
-          if (!in_normals[v]) continue;
+          if (!(state[v] & kTurns)) continue;
           const Vec3 rest = load3(&rest_normals[3 * v]);
-          const Vec3 moved = add(rest, load3(&normals[3 * v]));
-          store3(&normals[3 * v], sub(unit(moved), unit(rest)));
-          in_field[v] = 1;
+          const Vec3 moved_sum = add(rest, load3(&normals[3 * v]));
+          store3(&normals[3 * v], sub(unit(moved_sum), unit(rest)));
         }
       });
     }
     data->fields[f].compact = compact;
-    storeField(order, flaggedRanges(order, in_field), positions, normals, mesh, field, pool,
-               data->fields[f]);
+    storeField(order, flaggedRanges(order, state.data()), positions, normals, state.data(), mesh,
+               field, pool, data->fields[f]);
     data->field_floats += data->fields[f].positions.size() - kPadFloats;
   }
-  data->positions = Buffer<float>(3 * n + kPadFloats);
-  data->normals = Buffer<float>(3 * n + kPadFloats);
-  data->joints = Buffer<std::uint16_t>(influences * n);
-  data->weights = Buffer<float>(influences * n);
-  std::fill_n(data->positions.data() + 3 * n, kPadFloats, 0.0f);
-  std::fill_n(data->normals.data() + 3 * n, kPadFloats, 0.0f);
-  forChunks(pool, n, kGrain, [&](std::size_t first, std::size_t last) {
-    for (std::size_t i = first; i < last; ++i) {
-      const std::size_t v = order[i];
-      std::memcpy(&data->positions[3 * i], &mesh.positions[3 * v], 3 * sizeof(float));
-      if (!mesh.normals.empty()) {
-        std::memcpy(&data->normals[3 * i], &mesh.normals[3 * v], 3 * sizeof(float));
-      } else {
-        store3(&data->normals[3 * i], restNormal(v));
-      }
-      canonicalSlots(&mesh.joints[v * influences], &mesh.weights[v * influences], influences,
-                     joint_count, &data->joints[i * influences], &data->weights[i * influences]);
-    }
-  });
-
   buildPieces(*data);
 
   result.bound.vertex_count = n;

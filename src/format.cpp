@@ -9,6 +9,10 @@
 #include <limits>
 #include <utility>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <fmt/format.h>
 
 #include "bulgekit/embedded.h"
@@ -47,6 +51,29 @@ constexpr std::array<bool, 256> kNotANumberStart = [] {
 
 bool isSpace(char c) {
   return kSpaceClass[static_cast<unsigned char>(c)] != 0;
+}
+
+// The first blank or line break at or after `from`, or `size`. Sixteen bytes
+// at a time where they can be read (SSE2 is part of x86-64 itself).
+std::size_t tokenEnd(const char* data, std::size_t size, std::size_t from) {
+  std::size_t end = from;
+#if defined(__SSE2__)
+  const __m128i blank = _mm_set1_epi8(' ');
+  const __m128i tab = _mm_set1_epi8('\t');
+  const __m128i cr = _mm_set1_epi8('\r');
+  const __m128i lf = _mm_set1_epi8('\n');
+  while (end + 16 <= size) {
+    const __m128i bytes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(data + end));
+    const __m128i spaces =
+        _mm_or_si128(_mm_or_si128(_mm_cmpeq_epi8(bytes, blank), _mm_cmpeq_epi8(bytes, tab)),
+                     _mm_or_si128(_mm_cmpeq_epi8(bytes, cr), _mm_cmpeq_epi8(bytes, lf)));
+    const auto mask = static_cast<unsigned>(_mm_movemask_epi8(spaces));
+    if (mask != 0) return end + static_cast<std::size_t>(std::countr_zero(mask));
+    end += 16;
+  }
+#endif
+  while (end < size && !isSpace(data[end])) ++end;
+  return end;
 }
 
 // Where a token starts. The column is derived on demand, as only diagnostics need it.
@@ -214,7 +241,7 @@ class Reader {
         token.unterminated = true;
       }
     } else {
-      while (end < text_.size() && !isSpace(text_[end])) ++end;
+      end = tokenEnd(text_.data(), text_.size(), pos_);
     }
     token.text = text_.substr(pos_, end - pos_);
     return token;
@@ -464,7 +491,10 @@ class Reader {
   // that is not a number, which is left in `next`. Returns the fault of a bad keypoint.
   std::optional<Fault> readKeypoints(Token& next) {
     keypoints_.clear();
-    double previous_p = 0;  // also the lower bound of the first p
+    readPlainKeypoints();
+    // The exact path, from the first keypoint the plain path did not take:
+    // it names the first fault or finds where the section ends.
+    double previous_p = keypoints_.empty() ? 0 : keypoints_.back().p;  // 0: the first p's bound
     for (;;) {
       double values[3];
       skipWhitespace();
@@ -492,6 +522,54 @@ class Reader {
                                            "multiple of 3",
                                            i, describeFound(next), numbers)};
       }
+      previous_p = values[0];
+      keypoints_.push_back(Keypoint{values[0], values[1], values[2]});
+    }
+  }
+
+  // The keypoints of a section as nearly every file writes them: three whole,
+  // finite numbers each, blanks and line breaks between, p rising within
+  // [0, 1]. The scan state lives in locals, which the compiler keeps in
+  // registers across the conversions, where members would go through memory
+  // at every step. Stops at the start of the first keypoint that is anything
+  // else, with the members back in step, for readKeypoints() to read again.
+  void readPlainKeypoints() {
+    const char* const data = text_.data();
+    const std::size_t size = text_.size();
+    std::size_t pos = pos_;
+    std::size_t line_start = line_start_;
+    int line = line_;
+    const auto skip = [&] {
+      while (pos < size) {
+        const unsigned char kind = kSpaceClass[static_cast<unsigned char>(data[pos])];
+        if (kind == 0) break;
+        ++pos;
+        if (kind == 2) {
+          ++line;
+          line_start = pos;
+        }
+      }
+    };
+    double previous_p = 0;
+    for (;;) {
+      skip();
+      pos_ = pos;
+      line_start_ = line_start;
+      line_ = line;
+      double values[3];
+      int read = 0;
+      for (; read < 3; ++read) {
+        if (read > 0) skip();
+        if (pos == size || kNotANumberStart[static_cast<unsigned char>(data[pos])]) break;
+        // The token's end is found apart from the conversion, so that the next
+        // token's place does not wait for this one's value: the processor
+        // overlaps consecutive conversions, as it does for independent ones.
+        const std::size_t token_end = tokenEnd(data, size, pos);
+        const auto [ptr, ec] = std::from_chars(data + pos, data + token_end, values[read]);
+        if (ec != std::errc() || ptr != data + token_end || !std::isfinite(values[read])) break;
+        pos = token_end;
+      }
+      if (read < 3 || !(values[0] >= previous_p && values[0] <= 1.0)) return;
       previous_p = values[0];
       keypoints_.push_back(Keypoint{values[0], values[1], values[2]});
     }

@@ -29,6 +29,7 @@
 #include "bulgekit/references.h"
 #include "bulgekit/scene.h"
 #include "bulgekit/server.h"
+#include "preview_cylinder.h"
 #include "test_support.h"
 
 namespace bulgekit {
@@ -912,36 +913,9 @@ TEST_F(ServerTest, PreviewFallsBackToTheDemoArm) {
 // figures belong to benchmarks, so this records the time and checks only that
 // the binding is reused and redone when it must be.
 TEST(PreviewEngine, RebindsOnlyWhenTheDefinitionChanges) {
-  constexpr int kAround = 250;
-  constexpr int kAlong = 400;  // 100k vertices
-  PreviewMesh subject;
-  subject.name = "cylinder";
-  RigJoint upper{"upper", -1, {1}, kIdentity, BulgeAttributes{9, 1.0, 90.0, false, {}}};
-  RigJoint lower{"lower", 0, {}, kIdentity, std::nullopt};
-  lower.inverse_bind[12] = -1.0;  // the lower joint stands at x = 1
-  subject.skeleton.joints = {upper, lower};
-  for (int j = 0; j < kAlong; ++j) {
-    const double x = 2.0 * j / (kAlong - 1);
-    const float w = static_cast<float>(std::clamp((x - 0.8) / 0.4, 0.0, 1.0));
-    for (int i = 0; i < kAround; ++i) {
-      const double a = 2 * M_PI * i / kAround;
-      subject.mesh.positions.insert(subject.mesh.positions.end(),
-                                    {float(x), float(0.1 * std::cos(a)), float(0.1 * std::sin(a))});
-      subject.mesh.normals.insert(subject.mesh.normals.end(),
-                                  {0.0f, float(std::cos(a)), float(std::sin(a))});
-      subject.mesh.joints.insert(subject.mesh.joints.end(), {0, 1, 0, 0});
-      subject.mesh.weights.insert(subject.mesh.weights.end(), {1 - w, w, 0, 0});
-    }
-  }
-  for (int j = 0; j + 1 < kAlong; ++j) {
-    for (int i = 0; i < kAround; ++i) {
-      const std::uint32_t a = j * kAround + i, b = j * kAround + (i + 1) % kAround;
-      subject.mesh.indices.insert(subject.mesh.indices.end(),
-                                  {a, b, a + kAround, b, b + kAround, a + kAround});
-    }
-  }
+  const PreviewMesh subject = testing::previewCylinder();
   PreviewEngine engine({subject}, 2);
-  ASSERT_EQ(engine.vertexCount(), std::size_t(kAround * kAlong));
+  ASSERT_EQ(engine.vertexCount(), std::size_t(testing::kCylinderAround * testing::kCylinderAlong));
   Definition d{"Cyl", 9, {Section{0, {{0, 0, 0}, {0.5, 0.5, 0.2}, {1, 1, 0}}}}};
   const PreviewEngine::Frame first = engine.compute(d, 90);
   ASSERT_TRUE(first.error.empty()) << first.error;
