@@ -53,6 +53,20 @@ bool isSpace(char c) {
   return kSpaceClass[static_cast<unsigned char>(c)] != 0;
 }
 
+// Moves `pos` past blanks and line breaks, counting the lines it starts.
+inline void skipBlanks(std::string_view text, std::size_t& pos, std::size_t& line_start,
+                       int& line) {
+  while (pos < text.size()) {
+    const unsigned char kind = kSpaceClass[static_cast<unsigned char>(text[pos])];
+    if (kind == 0) break;
+    ++pos;
+    if (kind == 2) {
+      ++line;
+      line_start = pos;
+    }
+  }
+}
+
 // The first blank or line break at or after `from`, or `size`. Sixteen bytes
 // at a time where they can be read (SSE2 is part of x86-64 itself).
 std::size_t tokenEnd(const char* data, std::size_t size, std::size_t from) {
@@ -202,15 +216,7 @@ class Reader {
       ++pos_;
       return;
     }
-    while (pos_ < text_.size()) {
-      const unsigned char kind = kSpaceClass[static_cast<unsigned char>(text_[pos_])];
-      if (kind == 0) break;
-      ++pos_;
-      if (kind == 2) {
-        ++line_;
-        line_start_ = pos_;
-      }
-    }
+    skipBlanks(text_, pos_, line_start_, line_);
   }
 
   Place here() const { return Place{pos_, line_start_, line_}; }
@@ -539,17 +545,7 @@ class Reader {
     std::size_t pos = pos_;
     std::size_t line_start = line_start_;
     int line = line_;
-    const auto skip = [&] {
-      while (pos < size) {
-        const unsigned char kind = kSpaceClass[static_cast<unsigned char>(data[pos])];
-        if (kind == 0) break;
-        ++pos;
-        if (kind == 2) {
-          ++line;
-          line_start = pos;
-        }
-      }
-    };
+    const auto skip = [&] { skipBlanks(text_, pos, line_start, line); };
     double previous_p = 0;
     for (;;) {
       skip();
