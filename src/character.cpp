@@ -77,7 +77,7 @@ std::size_t Character::bulgeCount() const {
 }
 
 CharacterBind bindCharacter(const SceneDocument& document, const Catalogue& catalogue,
-                            ThreadPool* pool) {
+                            ThreadPool* pool, BindPurpose purpose) {
   CharacterBind result;
   result.character.document = &document;
   const auto& primitives = skinnedPrimitives(document);
@@ -91,6 +91,7 @@ CharacterBind bindCharacter(const SceneDocument& document, const Catalogue& cata
   }
   BindOptions options;
   options.pool = pool;
+  options.dense_fields = purpose == BindPurpose::kBake;
   for (std::size_t i = 0; i < primitives.size(); ++i) {
     const SkinnedPrimitive& primitive = primitives[i];
     BindResult bind = bindMesh(skins[static_cast<std::size_t>(primitive.skin)].skeleton,
@@ -115,7 +116,7 @@ CharacterPose deformCharacterWithAmount(const Character& character, int animatio
 BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
                          const BakeOptions& options) {
   BakeResult result;
-  CharacterBind bind = bindCharacter(document, catalogue);
+  CharacterBind bind = bindCharacter(document, catalogue, nullptr, BindPurpose::kBake);
   result.diagnostics = std::move(bind.diagnostics);
   if (!result.ok()) return result;
   const Character& character = bind.character;

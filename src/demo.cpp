@@ -68,7 +68,7 @@ DemoResult runDemo(const std::filesystem::path& dir) {
 
   // The pose of fullest bend: the keyframe where the bulge amount peaks.
   ThreadPool pool;
-  CharacterBind bind = bindCharacter(scene, catalogue, &pool);
+  CharacterBind bind = bindCharacter(scene, catalogue, &pool, BindPurpose::kFrames);
   result.diagnostics.insert(result.diagnostics.end(), bind.diagnostics.begin(),
                             bind.diagnostics.end());
   if (!bind.ok()) return result;

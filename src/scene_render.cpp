@@ -102,7 +102,7 @@ SceneRenderResult renderScene(const SceneDocument& document, const Catalogue& ca
   }
 
   ThreadPool pool(0);
-  CharacterBind bind = bindCharacter(document, catalogue, &pool);
+  CharacterBind bind = bindCharacter(document, catalogue, &pool, BindPurpose::kFrames);
   result.diagnostics = bind.diagnostics;
   if (!bind.ok()) return result;
   const Character& character = bind.character;

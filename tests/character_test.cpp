@@ -90,6 +90,33 @@ TEST(Character, BindPoseDeformsToNothing) {
   EXPECT_EQ(rest.max_amount, 0);
 }
 
+// A binding for frames leaves out the dense deltas only a bake writes, and
+// deforms to the same bits.
+TEST(Character, FramesBindDeformsAsTheBakeBindWithoutDenseDeltas) {
+  SceneDocument scene = bulgedArm();
+  const Catalogue catalogue = defaultCatalogue();
+  ThreadPool pool(2);
+  CharacterBind for_bake = bindCharacter(scene, catalogue, &pool, BindPurpose::kBake);
+  CharacterBind for_frames = bindCharacter(scene, catalogue, &pool, BindPurpose::kFrames);
+  ASSERT_TRUE(for_bake.ok());
+  ASSERT_TRUE(for_frames.ok());
+  ASSERT_EQ(for_frames.character.bulgeCount(), 1u);
+  const BulgeField& dense = for_bake.character.primitives[0].bound.fields[0];
+  const BulgeField& sparse = for_frames.character.primitives[0].bound.fields[0];
+  EXPECT_FALSE(dense.position_deltas.empty());
+  EXPECT_TRUE(sparse.position_deltas.empty());
+  EXPECT_TRUE(sparse.normal_deltas.empty());
+  EXPECT_EQ(sparse.max_delta, dense.max_delta);
+  EXPECT_GT(sparse.max_delta, 0.0f);
+  const CharacterPose a = deformCharacter(for_bake.character, 0, 1.0, pool);
+  const CharacterPose b = deformCharacter(for_frames.character, 0, 1.0, pool);
+  ASSERT_EQ(a.primitives.size(), 1u);
+  ASSERT_EQ(b.primitives.size(), 1u);
+  EXPECT_GT(a.max_amount, 0.5);
+  EXPECT_EQ(a.primitives[0].positions, b.primitives[0].positions);
+  EXPECT_EQ(a.primitives[0].normals, b.primitives[0].normals);
+}
+
 TEST(Character, BakeAgreesWithDeformAtEveryKeyframe) {
   SceneDocument scene = bulgedArm();
   const Catalogue catalogue = defaultCatalogue();

@@ -43,11 +43,17 @@ struct CharacterBind {
   [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
+// What a binding is for. Frames (deform, render, the demo's poses) need the
+// bound meshes only; a bake also needs every field's dense deltas, which it
+// writes as morph targets and which cost 24 bytes per vertex per field.
+enum class BindPurpose { kFrames, kBake };
+
 // Binds every skinned primitive of `document`. A scene with no skinned mesh is
 // an error. A joint's fault (a code the catalogue lacks, no child, ...) is an
 // error naming the scene, the joint and the code; that joint is left out.
 [[nodiscard]] CharacterBind bindCharacter(const SceneDocument& document, const Catalogue& catalogue,
-                                          ThreadPool* pool = nullptr);
+                                          ThreadPool* pool = nullptr,
+                                          BindPurpose purpose = BindPurpose::kBake);
 
 // The character at `time` in `animation` (-1 = the rest pose of the nodes).
 struct CharacterPose {

@@ -53,8 +53,8 @@ int runDeform(const DeformOptions& options) {
   bulgekit::ThreadPool pool;
   ProgressBar progress("deform");
   progress.update(0);
-  bulgekit::CharacterBind bind =
-      bulgekit::bindCharacter(*document, catalogue->load.read.catalogue, &pool);
+  bulgekit::CharacterBind bind = bulgekit::bindCharacter(*document, catalogue->load.read.catalogue,
+                                                         &pool, bulgekit::BindPurpose::kFrames);
   printDiagnostics(options.scene, bind.diagnostics);
   if (!bind.ok()) return kExitFaulty;
   progress.update(0.5);
