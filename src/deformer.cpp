@@ -521,12 +521,11 @@ void forTrianglesByOwner(const SkinnedMesh& mesh, ThreadPool* pool, Fn&& fn) {
   });
 }
 
-// Adds `value` to the sums of the corners in [low, high), marking them.
-void addOwned(float* sums, std::uint8_t* touched, std::uint32_t low, std::uint32_t high,
+// Adds `value` to the sums of the corners in [low, high).
+void addOwned(float* sums, std::uint32_t low, std::uint32_t high,
               std::initializer_list<std::uint32_t> corners, const Vec3& value) {
   for (std::uint32_t corner : corners) {
     if (corner < low || corner >= high) continue;
-    if (touched != nullptr) touched[corner] = 1;
     float* at = sums + 3 * std::size_t{corner};
     for (int k = 0; k < 3; ++k) at[k] += static_cast<float>(value[static_cast<std::size_t>(k)]);
   }
@@ -573,18 +572,14 @@ std::vector<std::uint32_t> flaggedTriangles(const SkinnedMesh& mesh,
   const std::size_t triangles = triangleCount(mesh);
   const std::vector<std::uint32_t> blocks = flaggedBlocks(flags, mesh.vertexCount(), bits);
   std::vector<std::vector<std::uint32_t>> found(stretches.size());
-  const std::uint32_t* indices = mesh.indices.empty() ? nullptr : mesh.indices.data();
   forChunks(pool, stretches.size(), 8, [&](std::size_t first, std::size_t last) {
     for (std::size_t k = first; k < last; ++k) {
       if (blocks[stretches[k].high / 64 + 1] == blocks[stretches[k].low / 64]) continue;
       std::vector<std::uint32_t>& out = found[k];
       const std::size_t end = std::min(triangles, (k + 1) * kStretch);
       for (std::size_t t = k * kStretch; t < end; ++t) {
-        const std::uint8_t any =
-            indices != nullptr
-                ? flags[indices[3 * t]] | flags[indices[3 * t + 1]] | flags[indices[3 * t + 2]]
-                : flags[3 * t] | flags[3 * t + 1] | flags[3 * t + 2];
-        if (any & bits) out.push_back(static_cast<std::uint32_t>(t));
+        const auto [a, b, c] = corners(mesh, t);
+        if ((flags[a] | flags[b] | flags[c]) & bits) out.push_back(static_cast<std::uint32_t>(t));
       }
     }
   });
@@ -1161,7 +1156,7 @@ BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh, const Cat
       forTrianglesByOwner(mesh, pool,
                           [&](std::uint32_t a, std::uint32_t b, std::uint32_t c, std::uint32_t low,
                               std::uint32_t high) {
-                            addOwned(rest_normals.data(), nullptr, low, high, {a, b, c},
+                            addOwned(rest_normals.data(), low, high, {a, b, c},
                                      faceNormal(mesh.positions.data(), a, b, c));
                           });
     }
@@ -1297,7 +1292,7 @@ BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh, const Cat
                          }
                          // A moved triangle's corners are all marked.
                          if ((state[a] | state[b] | state[c]) & kMoves) {
-                           addOwned(normals, nullptr, low, high, {a, b, c},
+                           addOwned(normals, low, high, {a, b, c},
                                     sub(displacedFaceNormal(mesh.positions.data(), positions,
                                                             state.data(), a, b, c),
                                         rest));

@@ -90,6 +90,21 @@ std::size_t tokenEnd(const char* data, std::size_t size, std::size_t from) {
   return end;
 }
 
+// The keypoint number at `pos`: a token that std::from_chars reads whole, to
+// a finite value. On success `pos` moves to the token's end; on failure
+// nothing moves, and the slow path says why. A byte that starts no number (a
+// keyword: the usual end of a section) costs no conversion attempt, and the
+// token's end is found apart from the conversion, so that the next token's
+// place does not wait for this one's value.
+inline bool readWholeNumber(std::string_view text, std::size_t& pos, double& value) {
+  if (pos == text.size() || kNotANumberStart[static_cast<unsigned char>(text[pos])]) return false;
+  const std::size_t end = tokenEnd(text.data(), text.size(), pos);
+  const auto [ptr, ec] = std::from_chars(text.data() + pos, text.data() + end, value);
+  if (ec != std::errc() || ptr != text.data() + end || !std::isfinite(value)) return false;
+  pos = end;
+  return true;
+}
+
 // Where a token starts. The column is derived on demand, as only diagnostics need it.
 struct Place {
   std::size_t offset = 0;
@@ -256,23 +271,6 @@ class Reader {
   // Tokens never hold a line break, so consuming one leaves the line as it is.
   void consume(const Token& token) { pos_ = token.end(); }
 
-  // The keypoint fast path, at a token's first byte: one from_chars straight
-  // over the text is both the scan and the conversion. Succeeds only for a
-  // whole, finite token; anything else is left for the slow path to explain.
-  bool parseNumber(double& value) {
-    // A letter other than those of nan and inf starts no number: the usual
-    // end of a section ('angle:', 'bulge:') costs no conversion attempt.
-    if (pos_ == text_.size() || kNotANumberStart[static_cast<unsigned char>(text_[pos_])]) {
-      return false;
-    }
-    const char* begin = text_.data() + pos_;
-    const char* end = text_.data() + text_.size();
-    const auto [ptr, ec] = std::from_chars(begin, end, value);
-    if (ec != std::errc() || (ptr != end && !isSpace(*ptr)) || !std::isfinite(value)) return false;
-    pos_ = static_cast<std::size_t>(ptr - text_.data());
-    return true;
-  }
-
   // --- diagnostics ------------------------------------------------------------
 
   static Diagnostic diagnosticAt(const Place& at, Severity severity, std::string message,
@@ -372,7 +370,7 @@ class Reader {
     return std::nullopt;
   }
 
-  // The keypoint number at `token`, which the fast path refused: say why.
+  // The keypoint number at `token`, which readWholeNumber() refused: say why.
   static Fault badKeypointNumber(const Token& token) {
     double value = 0;
     const char* end = token.text.data() + token.text.size();
@@ -507,7 +505,7 @@ class Reader {
       const Place first_at = here();
       for (int i = 0; i < 3; ++i) {
         if (i > 0) skipWhitespace();
-        if (parseNumber(values[i])) {
+        if (readWholeNumber(text_, pos_, values[i])) {
           // p is checked before x and y are read, so that the first fault is named.
           if (i == 0 && !(values[0] >= previous_p && values[0] <= 1.0)) {
             const std::optional<double> before =
@@ -540,8 +538,6 @@ class Reader {
   // at every step. Stops at the start of the first keypoint that is anything
   // else, with the members back in step, for readKeypoints() to read again.
   void readPlainKeypoints() {
-    const char* const data = text_.data();
-    const std::size_t size = text_.size();
     std::size_t pos = pos_;
     std::size_t line_start = line_start_;
     int line = line_;
@@ -556,14 +552,7 @@ class Reader {
       int read = 0;
       for (; read < 3; ++read) {
         if (read > 0) skip();
-        if (pos == size || kNotANumberStart[static_cast<unsigned char>(data[pos])]) break;
-        // The token's end is found apart from the conversion, so that the next
-        // token's place does not wait for this one's value: the processor
-        // overlaps consecutive conversions, as it does for independent ones.
-        const std::size_t token_end = tokenEnd(data, size, pos);
-        const auto [ptr, ec] = std::from_chars(data + pos, data + token_end, values[read]);
-        if (ec != std::errc() || ptr != data + token_end || !std::isfinite(values[read])) break;
-        pos = token_end;
+        if (!readWholeNumber(text_, pos, values[read])) break;
       }
       if (read < 3 || !(values[0] >= previous_p && values[0] <= 1.0)) return;
       previous_p = values[0];
