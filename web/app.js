@@ -195,14 +195,21 @@ function normalised(definition) {
   return d;
 }
 
+// A reply that comes back after the user has chosen another row is for a
+// definition no longer on screen: each of these drops it rather than paint it.
+const stillChosen = (code) => state.code === code;
+
 async function refreshReferences() {
   if (state.code === null) return;
+  const code = state.code;
+  let references = [];
   try {
-    const got = await api.get(state.code);
-    state.references = got.references;
+    references = (await api.get(code)).references;
   } catch (e) {
-    state.references = [];
+    references = [];
   }
+  if (!stillChosen(code)) return;
+  state.references = references;
   const el = $('refs');
   if (state.references.length === 0) {
     el.innerHTML = '<h4>Used by</h4><p class="hint">No scene in wire/ references this code.</p>';
@@ -842,8 +849,12 @@ let preview = null;
 
 async function setupPreview() {
   if (state.code === null) return;
+  const code = state.code;
+  // No frames are asked for until this code's mesh is known.
+  if (state.previewSetup && state.previewSetup.code !== code) state.previewSetup = null;
   try {
-    const setup = await api.previewSetup(state.code);
+    const setup = await api.previewSetup(code);
+    if (!stillChosen(code)) return;
     state.previewSetup = setup;
     const slider = $('bend-slider');
     slider.max = String(Math.round(setup.bulge_angle));
@@ -855,6 +866,7 @@ async function setupPreview() {
       : `${setup.scene} · ${joints}`;
     if (preview) preview.setMesh(setup.indices, setup.vertex_count);
   } catch (e) {
+    if (!stillChosen(code)) return;
     state.previewSetup = null;
     $('preview-status').textContent = `No preview: ${e.message}`;
   }
@@ -869,8 +881,11 @@ const schedulePreview = coalesce(async () => {
   const serial = ++state.previewSerial;
   const bend = Number($('bend-slider').value);
   const started = performance.now();
+  const setup = state.previewSetup;
   try {
     const { buffer, headers } = await api.preview(state.code, normalised(state.draft), bend);
+    // Positions for another mesh: the newer setup schedules its own request.
+    if (state.previewSetup !== setup) return;
     const positions = new Float32Array(buffer);
     state.previewPositions = positions;
     if (preview) preview.setPositions(positions);
@@ -884,6 +899,7 @@ const schedulePreview = coalesce(async () => {
     status.textContent = `${positions.length / 3} vertices · bend ${bend}° · server ${server.toFixed(1)} ms · ` +
       `round trip ${(performance.now() - started).toFixed(0)} ms`;
   } catch (e) {
+    if (state.previewSetup !== setup) return;
     $('preview-status').textContent = `Preview: ${e.message}`;
   }
 });

@@ -30,17 +30,15 @@ stop_serve() {
   SERVE_PID=""
 }
 
-# make_project DIR: a project with the default catalogue and, when the tool
-# can make it, the demo arm in wire/ referencing "Biceps" (code 2).
+# make_project DIR: the project `bulge demo` makes, the default catalogue and
+# the demo arm in wire/ referencing "Biceps" (code 2), with only that scene kept
+# so the test knows every reference. Fails, with the tool's output, otherwise.
 make_project() {
   local dir=$1
-  if "$BULGE" demo "$dir" >/dev/null 2>&1 && [ -f "$dir/wire/arm.gltf" ]; then
-    # Keep only the scene that references code 2, so the test knows every reference.
-    find "$dir/wire" -type f ! -name arm.gltf ! -name '*.bin' -delete
-    return 0
+  if ! "$BULGE" demo "$dir" >"$dir.demo.log" 2>&1 || [ ! -f "$dir/wire/arm.gltf" ]; then
+    echo "make_project: bulge demo made no wire/arm.gltf in $dir:" >&2
+    cat "$dir.demo.log" >&2
+    return 1
   fi
-  if ! "$BULGE" init "$dir" >/dev/null 2>&1; then
-    mkdir -p "$dir/misc_data" "$dir/wire"
-    cp "$SOURCE_DIR/data/bulge_types" "$dir/misc_data/bulge_types"
-  fi
+  find "$dir/wire" -type f ! -name arm.gltf ! -name '*.bin' -delete
 }

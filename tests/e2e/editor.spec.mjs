@@ -203,8 +203,29 @@ try {
   assert.match(readCatalogue(), /bulge: "E2E Bulge" code: 12\nangle: 0\n[^]*angle: 90/);
   log('sections, keypoints and save ok');
 
-  // 3. Save a referenced change: the dialog names the scene and the joint.
+  // A reply that comes back late, for a row no longer chosen, is dropped: the
+  // preview setup of "E2E Bulge" is held until "Biceps" is on screen.
+  const isHeldSetup = (u) => u.pathname === '/api/preview/setup' && u.searchParams.get('code') === '12';
+  let heldRoute = null;
+  const held = new Promise((resolve) => {
+    page.route(isHeldSetup, (route) => {
+      heldRoute = route;
+      resolve();
+    });
+  });
+  await page.click(`${tid('lister-row')}[data-code="12"]`);
+  await held;
   await chooseRow(page, 2);
+  const late = page.waitForResponse((r) => isHeldSetup(new URL(r.url())));
+  await heldRoute.continue();
+  await late;
+  await page.unroute(isHeldSetup);
+  await page.waitForTimeout(300);
+  await waitPreviewSettled(page);
+  assert.equal(await page.evaluate(() => window.bulgeEditor.previewSetup.code), 2, 'a late reply is dropped');
+  log('a late reply for another row is dropped');
+
+  // 3. Save a referenced change: the dialog names the scene and the joint.
   assert.match(await page.textContent(tid('preview-source')), /wire\/arm\.gltf/);
   await page.waitForSelector(`${tid('refs')} li`);
   const bicepsBefore = await previewPositions(page);
