@@ -205,8 +205,8 @@ async function refreshReferences() {
   let references = [];
   try {
     references = (await api.get(code)).references;
-  } catch (e) {
-    references = [];
+  } catch {
+    // Listed as none: the save and delete dialogs ask the server again.
   }
   if (!stillChosen(code)) return;
   state.references = references;
