@@ -105,6 +105,12 @@ inline bool readWholeNumber(std::string_view text, std::size_t& pos, double& val
   return true;
 }
 
+// The rule for a keypoint's p: it does not decrease, and stays within [0, 1]
+// (the first p's bound is 0). Written so that a NaN never passes.
+inline bool pFollows(double p, double previous_p) {
+  return p >= previous_p && p <= 1.0;
+}
+
 // Where a token starts. The column is derived on demand, as only diagnostics need it.
 struct Place {
   std::size_t offset = 0;
@@ -507,7 +513,7 @@ class Reader {
         if (i > 0) skipWhitespace();
         if (readWholeNumber(text_, pos_, values[i])) {
           // p is checked before x and y are read, so that the first fault is named.
-          if (i == 0 && !(values[0] >= previous_p && values[0] <= 1.0)) {
+          if (i == 0 && !pFollows(values[0], previous_p)) {
             const std::optional<double> before =
                 keypoints_.empty() ? std::nullopt : std::optional<double>(previous_p);
             if (auto error = checkKeypointP(values[0], before)) return Fault{first_at, *error};
@@ -554,7 +560,7 @@ class Reader {
         if (read > 0) skip();
         if (!readWholeNumber(text_, pos, values[read])) break;
       }
-      if (read < 3 || !(values[0] >= previous_p && values[0] <= 1.0)) return;
+      if (read < 3 || !pFollows(values[0], previous_p)) return;
       previous_p = values[0];
       keypoints_.push_back(Keypoint{values[0], values[1], values[2]});
     }

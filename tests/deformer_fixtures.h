@@ -104,6 +104,7 @@ inline Skeleton chain(const std::vector<JointFrame>& frames) {
   Skeleton skeleton;
   for (std::size_t i = 0; i < frames.size(); ++i) {
     RigJoint joint;
+    // Not "j" + std::to_string(i): GCC 12 warns falsely (-Wrestrict) on that.
     joint.name = std::to_string(i).insert(0, 1, 'j');
     joint.parent = static_cast<int>(i) - 1;
     if (i + 1 < frames.size()) joint.children = {static_cast<int>(i) + 1};

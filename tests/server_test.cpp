@@ -303,34 +303,28 @@ TEST_F(ServerTest, ApiNeedsTheToken) {
 }
 
 TEST_F(ServerTest, RefusesAForeignHost) {
+  // A request that names `host` in place of the server's own. Built whole
+  // from a parameter: GCC 12 warns falsely (-Wrestrict) on assigning a literal
+  // over Request::target here.
+  const auto naming = [](std::string host, std::string target) {
+    Request r;
+    r.target = std::move(target);
+    r.host = false;
+    r.headers["Host"] = std::move(host);
+    return r;
+  };
   for (const std::string& host :
        {std::string("evil.example:") + std::to_string(port_), std::string("evil.example"),
         std::string("127.0.0.1:") + std::to_string(port_ + 1), std::string("127.0.0.1"),
         std::string("localhost.evil.example:") + std::to_string(port_)}) {
-    // Built whole rather than reassigned: GCC 12 warns falsely (-Wrestrict)
-    // on assigning a literal to a string here.
-    for (std::string target : {std::string("/api/bulges"), std::string("/")}) {
-      Request r;
-      r.target = std::move(target);
-      r.host = false;
-      r.headers["Host"] = host;
-      const Reply response = call(r);
-      if (r.target == "/") {
-        EXPECT_EQ(response.status, 403) << host;
-      } else {
-        expectJsonError(response, 403);
-      }
-    }
+    expectJsonError(call(naming(host, "/api/bulges")), 403);
+    EXPECT_EQ(call(naming(host, "/")).status, 403) << host;
   }
   Request missing;
   missing.target = "/api/bulges";
   missing.host = false;
   expectJsonError(call(missing), 403);
-  Request local;
-  local.target = "/api/bulges";
-  local.host = false;
-  local.headers["Host"] = "localhost:" + std::to_string(port_);
-  EXPECT_EQ(call(local).status, 200);
+  EXPECT_EQ(call(naming("localhost:" + std::to_string(port_), "/api/bulges")).status, 200);
 }
 
 TEST_F(ServerTest, RefusesACrossSiteOrigin) {
