@@ -141,15 +141,19 @@ SceneDocument makeDemoArmScene() {
     const double to_elbow = smoothstep((x - (kElbowX - 0.05)) / 0.10);
     const double to_wrist = smoothstep((x - (kWristX - 0.03)) / 0.06);
     const double w[3] = {1 - to_elbow, to_elbow - to_wrist, to_wrist};
-    joints[v * 4 + 0] = 0;
-    joints[v * 4 + 1] = 1;
-    joints[v * 4 + 2] = 2;
-    joints[v * 4 + 3] = 0;
     const float w0 = static_cast<float>(w[0]);
     const float w1 = static_cast<float>(w[1]);
-    weights[v * 4 + 0] = w0;
-    weights[v * 4 + 1] = w1;
-    weights[v * 4 + 2] = std::max(0.0f, 1.0f - w0 - w1);  // sums to 1 in float
+    const float blended[3] = {w0, w1, std::max(0.0f, 1.0f - w0 - w1)};  // sums to 1 in float
+    // Only the joints a vertex weighs on are listed, the unused slots hold
+    // joint 0 with weight 0: the glTF validator warns of a joint listed with a
+    // zero weight (ACCESSOR_JOINTS_USED_ZERO_WEIGHT).
+    std::size_t slot = 0;
+    for (std::uint8_t j = 0; j < 3; ++j) {
+      if (blended[j] == 0.0f) continue;
+      joints[v * 4 + slot] = j;
+      weights[v * 4 + slot] = blended[j];
+      ++slot;
+    }
   }
 
   tinygltf::Primitive primitive;

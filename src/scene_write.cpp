@@ -2,6 +2,8 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -146,6 +148,41 @@ std::optional<Diagnostic> replaceWithDeformedMeshes(SceneDocument& document,
   }
 }
 
+std::vector<DeformedPrimitive> deformedInWorldSpace(const SceneDocument& document,
+                                                    std::span<const DeformedPrimitive> deformed,
+                                                    int animation, double time) {
+  const auto& impl = SceneAccess::get(document);
+  const std::vector<Mat4> globals = nodeGlobalTransforms(document, animation, time);
+  std::vector<DeformedPrimitive> out;
+  out.reserve(deformed.size());
+  for (const auto& d : deformed) {
+    DeformedPrimitive world = d;
+    if (d.primitive < impl.primitives.size()) {
+      const int node = impl.primitives[d.primitive].node;
+      const Mat4& m = globals[static_cast<std::size_t>(node)];
+      // The inverse transpose carries normals; its linear part is enough.
+      const Mat4 inv = inverse(m);
+      for (std::size_t i = 0; i + 2 < world.positions.size(); i += 3) {
+        const double x = d.positions[i], y = d.positions[i + 1], z = d.positions[i + 2];
+        for (std::size_t r = 0; r < 3; ++r)
+          world.positions[i + r] =
+              static_cast<float>(m[r] * x + m[4 + r] * y + m[8 + r] * z + m[12 + r]);
+      }
+      for (std::size_t i = 0; i + 2 < world.normals.size(); i += 3) {
+        const double x = d.normals[i], y = d.normals[i + 1], z = d.normals[i + 2];
+        double n[3];
+        for (std::size_t r = 0; r < 3; ++r)
+          n[r] = inv[r * 4] * x + inv[r * 4 + 1] * y + inv[r * 4 + 2] * z;
+        const double length = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+        for (std::size_t r = 0; r < 3; ++r)
+          world.normals[i + r] = static_cast<float>(length > 0 ? n[r] / length : 0.0);
+      }
+    }
+    out.push_back(std::move(world));
+  }
+  return out;
+}
+
 std::string formatObj(const SceneDocument& document, std::span<const DeformedPrimitive> deformed) {
   const auto& impl = SceneAccess::get(document);
   std::string out = "# bulgekit: " + impl.name + "\n";
@@ -237,8 +274,130 @@ std::vector<std::string> targetNames(const SceneDocument::Impl& impl, int mesh, 
 
 }  // namespace
 
+namespace {
+
+// The extension named in extensionsUsed and extensionsRequired, in the model
+// and in the source JSON, which the writer copies over the model's lists.
+void requireExtension(SceneDocument::Impl& impl, const std::string& name) {
+  for (auto* list : {&impl.model.extensionsUsed, &impl.model.extensionsRequired}) {
+    if (std::find(list->begin(), list->end(), name) == list->end()) list->push_back(name);
+  }
+  if (!impl.source.is_object()) return;
+  for (const char* key : {"extensionsUsed", "extensionsRequired"}) {
+    const auto it = impl.source.find(key);
+    if (it == impl.source.end()) {
+      // The source had none: the model's list is written as it is.
+      continue;
+    }
+    if (!it->is_array()) *it = Json::array();
+    if (std::find(it->begin(), it->end(), Json(name)) == it->end()) it->push_back(name);
+  }
+}
+
+void appendRaw(std::vector<unsigned char>& out, const void* data, std::size_t size) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  out.insert(out.end(), p, p + size);
+}
+
+// One attribute of a morph target (3 deltas per vertex) as an accessor:
+// float or normalized int16 (`scale` > 0: the value written is delta/scale),
+// dense or sparse, whichever is smaller (docs/baking.md).
+int addDeltaAccessor(SceneDocument::Impl& impl, const std::vector<float>& deltas, bool with_bounds,
+                     double scale, bool& sparse, int& index_type) {
+  const std::size_t count = deltas.size() / 3;
+  const bool quantized = scale > 0;
+  std::vector<std::int16_t> q;
+  if (quantized) {
+    q.resize(deltas.size());
+    for (std::size_t i = 0; i < deltas.size(); ++i) {
+      const double v = std::clamp(deltas[i] / scale, -1.0, 1.0);
+      q[i] = static_cast<std::int16_t>(std::lround(v * 32767.0));
+    }
+  }
+  const auto zero = [&](std::size_t i) { return quantized ? q[i] == 0 : deltas[i] == 0.0f; };
+  std::vector<std::uint32_t> moved;
+  for (std::size_t v = 0; v < count; ++v) {
+    if (!zero(3 * v) || !zero(3 * v + 1) || !zero(3 * v + 2))
+      moved.push_back(static_cast<std::uint32_t>(v));
+  }
+  const std::size_t last = moved.empty() ? 0 : moved.back();
+  index_type = last < 256     ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE
+               : last < 65536 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT
+                              : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+  const std::size_t index_size = last < 256 ? 1 : last < 65536 ? 2 : 4;
+  // A vertex attribute's elements start 4-aligned: int16 VEC3 takes 8 bytes
+  // in a dense view; sparse values are packed.
+  const std::size_t dense_bytes = count * (quantized ? 8 : 12);
+  const std::size_t sparse_bytes = moved.size() * (index_size + (quantized ? 6 : 12)) + 8;
+  sparse = sparse_bytes < dense_bytes;
+
+  tinygltf::Accessor accessor;
+  accessor.componentType =
+      quantized ? TINYGLTF_COMPONENT_TYPE_SHORT : TINYGLTF_COMPONENT_TYPE_FLOAT;
+  accessor.normalized = quantized;
+  accessor.type = TINYGLTF_TYPE_VEC3;
+  accessor.count = count;
+  const auto value = [&](std::size_t i) -> double {
+    return quantized ? static_cast<double>(q[i]) : static_cast<double>(deltas[i]);
+  };
+  if (with_bounds && count > 0) {
+    accessor.minValues.assign(3, std::numeric_limits<double>::infinity());
+    accessor.maxValues.assign(3, -std::numeric_limits<double>::infinity());
+    for (std::size_t i = 0; i < deltas.size(); ++i) {
+      accessor.minValues[i % 3] = std::min(accessor.minValues[i % 3], value(i));
+      accessor.maxValues[i % 3] = std::max(accessor.maxValues[i % 3], value(i));
+    }
+  }
+  if (!sparse) {
+    if (quantized) {
+      std::vector<std::int16_t> padded(count * 4, 0);
+      for (std::size_t v = 0; v < count; ++v)
+        std::copy_n(q.begin() + static_cast<std::ptrdiff_t>(3 * v), 3,
+                    padded.begin() + static_cast<std::ptrdiff_t>(4 * v));
+      accessor.bufferView = appendBufferView(
+          impl, padded.data(), padded.size() * sizeof(std::int16_t), TINYGLTF_TARGET_ARRAY_BUFFER);
+      impl.model.bufferViews[static_cast<std::size_t>(accessor.bufferView)].byteStride = 8;
+    } else {
+      accessor.bufferView = appendBufferView(impl, deltas.data(), deltas.size() * sizeof(float),
+                                             TINYGLTF_TARGET_ARRAY_BUFFER);
+    }
+  } else if (!moved.empty()) {
+    std::vector<unsigned char> indices;
+    std::vector<unsigned char> values;
+    for (const std::uint32_t v : moved) {
+      if (index_size == 1) {
+        const auto i = static_cast<std::uint8_t>(v);
+        appendRaw(indices, &i, 1);
+      } else if (index_size == 2) {
+        const auto i = static_cast<std::uint16_t>(v);
+        appendRaw(indices, &i, 2);
+      } else {
+        appendRaw(indices, &v, 4);
+      }
+      if (quantized) {
+        appendRaw(values, &q[3 * v], 6);
+      } else {
+        appendRaw(values, &deltas[3 * v], 12);
+      }
+    }
+    accessor.sparse.isSparse = true;
+    accessor.sparse.count = static_cast<int>(moved.size());
+    accessor.sparse.indices.bufferView = appendBufferView(impl, indices.data(), indices.size(), 0);
+    accessor.sparse.indices.byteOffset = 0;
+    accessor.sparse.indices.componentType = index_type;
+    accessor.sparse.values.bufferView = appendBufferView(impl, values.data(), values.size(), 0);
+    accessor.sparse.values.byteOffset = 0;
+  }
+  // else: nothing moves; an accessor without data is all zeros.
+  impl.model.accessors.push_back(std::move(accessor));
+  return static_cast<int>(impl.model.accessors.size() - 1);
+}
+
+}  // namespace
+
 MorphTargetsAdded addMorphTargets(SceneDocument& document, std::size_t primitive,
-                                  std::span<const MorphTarget> targets) {
+                                  std::span<const MorphTarget> targets,
+                                  const MorphTargetOptions& options) {
   auto& impl = SceneAccess::get(document);
   auto& model = impl.model;
   MorphTargetsAdded result;
@@ -280,14 +439,33 @@ MorphTargetsAdded addMorphTargets(SceneDocument& document, std::size_t primitive
     const bool has_normals = own.attributes.count("NORMAL") > 0;
     for (const auto& target : targets) {
       std::map<std::string, int> attributes;
-      attributes["POSITION"] = addFloatAccessor(impl, target.position_deltas, TINYGLTF_TYPE_VEC3,
-                                                true, TINYGLTF_TARGET_ARRAY_BUFFER);
-      if (!target.normal_deltas.empty() && has_normals) {
-        attributes["NORMAL"] = addFloatAccessor(impl, target.normal_deltas, TINYGLTF_TYPE_VEC3,
-                                                false, TINYGLTF_TARGET_ARRAY_BUFFER);
+      MorphTargetEncoding encoding;
+      const bool normals = !target.normal_deltas.empty() && has_normals;
+      double scale = 0;
+      if (options.quantize) {
+        // One scale for both attributes: they share the target's weight.
+        for (float v : target.position_deltas) scale = std::max(scale, std::fabs(double(v)));
+        if (normals) {
+          for (float v : target.normal_deltas) scale = std::max(scale, std::fabs(double(v)));
+        }
+        if (scale == 0) scale = 1;
+        encoding.quantized = true;
+      }
+      int index_type = 0;
+      attributes["POSITION"] = addDeltaAccessor(impl, target.position_deltas, true, scale,
+                                                encoding.sparse_positions, index_type);
+      if (encoding.sparse_positions) encoding.index_component_type = index_type;
+      if (normals) {
+        attributes["NORMAL"] = addDeltaAccessor(impl, target.normal_deltas, false, scale,
+                                                encoding.sparse_normals, index_type);
+        if (encoding.sparse_normals)
+          encoding.index_component_type = std::max(encoding.index_component_type, index_type);
       }
       own.targets.push_back(std::move(attributes));
+      result.encodings.push_back(encoding);
+      result.weight_scales.push_back(options.quantize ? scale : 1.0);
     }
+    if (options.quantize) requireExtension(impl, "KHR_mesh_quantization");
     // glTF: every primitive of a mesh has the same number of targets. The
     // others get targets that move nothing: an accessor without data is zeros.
     for (std::size_t k = 0; k < mesh.primitives.size(); ++k) {

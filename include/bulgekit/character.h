@@ -71,7 +71,17 @@ struct CharacterPose {
                                                       double time, float amount, ThreadPool& pool);
 
 struct BakeOptions {
-  double fps = 0;  // > 0: sample every animation at this rate; 0: at its keyframe times
+  // > 0: a weight key every 1/fps seconds of every animation (docs/baking.md);
+  // 0: keys placed where they are needed, within `tolerance`.
+  double fps = 0;
+  // The largest difference allowed between the linearly interpolated weight
+  // and the deformer's own amount A, as a fraction of each bulge's
+  // |bulge_factor| (0.001 = 0.1 %). Must be > 0; used when fps is 0.
+  double tolerance = 0.001;
+  // Write the targets as normalized int16 (KHR_mesh_quantization, required
+  // by the file): 6 bytes a vertex instead of 12 per attribute. The weights
+  // then hold A times the target's scale (MorphTargetsAdded::weight_scales).
+  bool quantize = false;
   // Called with the fraction done, from the baking thread.
   std::function<void(double)> progress;
 };
@@ -80,23 +90,40 @@ struct BakedTarget {
   std::string primitive;  // "MESH[PRIMITIVE]"
   std::string joint;      // the bulged joint
   std::int32_t code = 0;
-  float max_delta = 0;  // the largest |position delta| of the target, scene units
+  float max_delta = 0;             // the largest |position delta| of the target, scene units
+  std::size_t moved_vertices = 0;  // vertices whose position delta is not zero
+  std::size_t vertex_count = 0;    // vertices of the primitive
+  MorphTargetEncoding encoding;    // how its accessors were written
+};
+
+// One weights channel written: a mesh node in one animation.
+struct BakedChannel {
+  std::string animation;
+  std::string node;           // the mesh node
+  std::size_t keys = 0;       // keyframes written
+  double max_error = 0;       // the largest |interpolated weight - A| found, over its bulges,
+                              // as a fraction of that bulge's |bulge_factor|
+  double max_error_time = 0;  // where
 };
 
 struct BakeResult {
   std::vector<BakedTarget> targets;
+  std::vector<BakedChannel> channels;
   std::size_t animations = 0;   // animations that got a weights channel
   std::size_t samples = 0;      // weight keyframes written, over all channels
-  double max_displacement = 0;  // the largest A·|Δ| reached in any sample, scene units
+  double max_displacement = 0;  // the largest A·|Δ| reached at any key, scene units
   std::vector<Diagnostic> diagnostics;
   [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // Adds to `document` one morph target per bulged joint of each bulged mesh
-// (position and normal deltas: the joint's field at A = 1) and, for every
-// animation, a LINEAR "weights" channel holding each joint's A, sampled at the
-// animation's keyframe times or at options.fps. The document is changed only
-// when the result is ok().
+// (position and normal deltas: the joint's field at A = 1; sparse where that
+// is smaller, docs/baking.md) and, for every animation, a LINEAR "weights"
+// channel holding each joint's A: at options.fps, or at keys placed so that
+// the interpolated weight stays within options.tolerance of A at every
+// instant (docs/baking.md says how they are found). The document is changed
+// only when the result is ok(). A tolerance that is not > 0 or an fps < 0 is
+// an error.
 [[nodiscard]] BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
                                        const BakeOptions& options = {});
 

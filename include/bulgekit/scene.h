@@ -241,10 +241,21 @@ struct DeformedPrimitive {
     SceneDocument& document, std::span<const DeformedPrimitive> deformed, int animation = -1,
     double time = 0);
 
+// The same primitives in world space, as a glTF viewer shows a skinned mesh:
+// positions and normals taken from the mesh node's space by the node's global
+// transform at `time` in `animation` (which the deformed positions were
+// computed at), so the result is the joints' world transforms applied to the
+// mesh; the node's own transform has no effect, as glTF requires of skinned
+// meshes. Normals are transformed by the inverse transpose and made unit.
+[[nodiscard]] std::vector<DeformedPrimitive> deformedInWorldSpace(
+    const SceneDocument& document, std::span<const DeformedPrimitive> deformed, int animation,
+    double time);
+
 // OBJ text for the listed primitives, in the order given: for each an `o NAME`
 // line, its `v` lines in POSITION accessor order, `vn` lines when normals are
 // given, then its faces (1-based, offset by the vertices before it). Numbers
-// are written in the shortest form that reads back to the same float.
+// are written in the shortest form that reads back to the same float; they
+// are in whatever space `deformed` is in.
 [[nodiscard]] std::string formatObj(const SceneDocument& document,
                                     std::span<const DeformedPrimitive> deformed);
 
@@ -261,21 +272,44 @@ struct MorphTarget {
                                      // primitive has no NORMAL (glTF forbids it then)
 };
 
+// How addMorphTargets writes a target's accessors.
+struct MorphTargetEncoding {
+  bool sparse_positions = false;  // a sparse accessor: indices and values of the moved vertices
+  bool sparse_normals = false;
+  int index_component_type = 0;  // of the sparse indices: 5121, 5123 or 5125 (glTF codes)
+  bool quantized = false;        // normalized int16 (KHR_mesh_quantization)
+};
+
+struct MorphTargetOptions {
+  // Write the deltas as normalized int16 values, each target scaled by the
+  // largest |component| of its position and normal deltas; the extension
+  // KHR_mesh_quantization is added to extensionsUsed and extensionsRequired.
+  bool quantize = false;
+};
+
 struct MorphTargetsAdded {
   int first_target = -1;  // index of the first new target in the mesh's targets
   int target_count = 0;   // targets of the mesh after the call
+  std::vector<MorphTargetEncoding> encodings;  // one per target given
+  // One per target given: the weight that applies the target's deltas at
+  // full strength (1, or with quantize the scale the deltas were divided by).
+  std::vector<double> weight_scales;
   std::optional<Diagnostic> error;
 };
 
 // Appends `targets` to the glTF mesh primitive behind skinned primitive
 // `primitive`: POSITION (with min/max) and NORMAL accessors, mesh.weights
-// extended with 0, extras.targetNames extended with the names. The mesh's
-// other primitives get as many all-zero targets (accessors without data), as
-// glTF requires; existing "weights" animation channels of nodes using the mesh
-// are padded with zeros. Errors: out-of-range primitive, wrong array sizes,
-// non-finite values.
+// extended with 0, extras.targetNames extended with the names. An attribute
+// whose deltas are zero at most vertices is a sparse accessor (no bufferView,
+// the non-zero elements as indices of the smallest type that holds them and
+// values) whenever that is smaller than the dense one (docs/baking.md). The
+// mesh's other primitives get as many all-zero targets (accessors without
+// data), as glTF requires; existing "weights" animation channels of nodes
+// using the mesh are padded with zeros. Errors: out-of-range primitive, wrong
+// array sizes, non-finite values.
 [[nodiscard]] MorphTargetsAdded addMorphTargets(SceneDocument& document, std::size_t primitive,
-                                                std::span<const MorphTarget> targets);
+                                                std::span<const MorphTarget> targets,
+                                                const MorphTargetOptions& options = {});
 
 // Number of morph targets of mesh `mesh` (0 when out of range).
 [[nodiscard]] int morphTargetCount(const SceneDocument& document, int mesh);

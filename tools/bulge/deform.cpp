@@ -1,4 +1,5 @@
-// bulge deform SCENE [--time T | --frame N [--fps F]] [--animation A] -o OUT
+// bulge deform SCENE [--time T... | --frame N [--fps F]] [--animation A] [--space world|mesh]
+// -o OUT
 #include <fmt/format.h>
 
 #include <filesystem>
@@ -16,10 +17,12 @@ namespace {
 struct DeformOptions {
   std::string scene;
   std::string output;
-  std::optional<double> time;
+  std::vector<double> times;
   std::optional<int> frame;
   double fps = 24;
   std::string animation;
+  std::string space = "world";
+  bool space_given = false;
   ProjectOptions project;
 };
 
@@ -27,6 +30,18 @@ std::string lowerExtension(const std::string& path) {
   std::string extension = std::filesystem::path(path).extension().string();
   for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return extension;
+}
+
+// OUT with its run of '#' replaced by `index`, zero-padded to the run's length.
+std::string numberedOutput(const std::string& output, std::size_t index) {
+  const std::size_t slash = output.find_last_of('/');
+  const std::size_t first = output.find('#', slash == std::string::npos ? 0 : slash + 1);
+  if (first == std::string::npos) return output;
+  std::size_t last = first;
+  while (last < output.size() && output[last] == '#') ++last;
+  std::string number = std::to_string(index);
+  if (number.size() < last - first) number.insert(0, last - first - number.size(), '0');
+  return output.substr(0, first) + number + output.substr(last);
 }
 
 int runDeform(const DeformOptions& options) {
@@ -39,6 +54,20 @@ int runDeform(const DeformOptions& options) {
     printError("--fps must be greater than 0");
     return kExitUsage;
   }
+  if (options.space != "world" && options.space != "mesh") {
+    printError("--space " + options.space + ": the space is world or mesh");
+    return kExitUsage;
+  }
+  if (options.space_given && extension != ".obj") {
+    printError("--space applies to .obj output; a .glb/.gltf is the whole scene, in world space");
+    return kExitUsage;
+  }
+  const std::string base_name = std::filesystem::path(options.output).filename().string();
+  if (options.times.size() > 1 && base_name.find('#') == std::string::npos) {
+    printError("-o " + options.output +
+               ": with several --time values the file name needs a run of '#' for the number");
+    return kExitUsage;
+  }
   int failure_exit = kExitFaulty;
   std::optional<bulgekit::SceneDocument> document = loadSceneFile(options.scene, failure_exit);
   if (!document) return failure_exit;
@@ -46,9 +75,8 @@ int runDeform(const DeformOptions& options) {
   if (!catalogue) return kExitUsage;
   std::optional<int> animation = chooseAnimation(*document, options.animation);
   if (!animation) return kExitUsage;
-  const double time = options.time    ? *options.time
-                      : options.frame ? *options.frame / options.fps
-                                      : 0.0;
+  std::vector<double> times = options.times;
+  if (times.empty()) times.push_back(options.frame ? *options.frame / options.fps : 0.0);
 
   bulgekit::ThreadPool pool;
   ProgressBar progress("deform");
@@ -57,25 +85,40 @@ int runDeform(const DeformOptions& options) {
                                                          &pool, bulgekit::BindPurpose::kFrames);
   printDiagnostics(options.scene, bind.diagnostics);
   if (!bind.ok()) return kExitFaulty;
-  progress.update(0.5);
-  bulgekit::CharacterPose pose = bulgekit::deformCharacter(bind.character, *animation, time, pool);
+  for (std::size_t i = 0; i < times.size(); ++i) {
+    const double time = times[i];
+    progress.update(0.1 + 0.9 * static_cast<double>(i) / static_cast<double>(times.size()));
+    bulgekit::CharacterPose pose =
+        bulgekit::deformCharacter(bind.character, *animation, time, pool);
+    const std::string output = numberedOutput(options.output, i);
+    std::optional<bulgekit::Diagnostic> error;
+    if (extension == ".obj") {
+      if (options.space == "world") {
+        const std::vector<bulgekit::DeformedPrimitive> world =
+            bulgekit::deformedInWorldSpace(*document, pose.primitives, *animation, time);
+        error = bulgekit::writeObj(*document, world, output);
+      } else {
+        error = bulgekit::writeObj(*document, pose.primitives, output);
+      }
+    } else {
+      // The frozen scene replaces the meshes: each time starts from the scene as read.
+      bulgekit::SceneDocument frozen = *document;
+      error = bulgekit::replaceWithDeformedMeshes(frozen, pose.primitives, *animation, time);
+      if (!error) error = bulgekit::saveScene(frozen, output);
+    }
+    if (error) {
+      progress.finish();
+      printError(error->message);
+      return kExitUsage;
+    }
+    std::cout << fmt::format(
+        "wrote {}: {} mesh{} at t = {:.3f} s{}, {} bulged joint{}, largest bend {:.1f} degrees\n",
+        output, pose.primitives.size(), pose.primitives.size() == 1 ? "" : "es", time,
+        extension == ".obj" ? (options.space == "world" ? " in world space" : " in mesh space")
+                            : "",
+        bind.character.bulgeCount(), bind.character.bulgeCount() == 1 ? "" : "s", pose.max_bend);
+  }
   progress.finish();
-
-  std::optional<bulgekit::Diagnostic> error;
-  if (extension == ".obj") {
-    error = bulgekit::writeObj(*document, pose.primitives, options.output);
-  } else {
-    error = bulgekit::replaceWithDeformedMeshes(*document, pose.primitives, *animation, time);
-    if (!error) error = bulgekit::saveScene(*document, options.output);
-  }
-  if (error) {
-    printError(error->message);
-    return kExitUsage;
-  }
-  std::cout << fmt::format(
-      "wrote {}: {} mesh{} at t = {:.3f} s, {} bulged joint{}, largest bend {:.1f} degrees\n",
-      options.output, pose.primitives.size(), pose.primitives.size() == 1 ? "" : "es", time,
-      bind.character.bulgeCount(), bind.character.bulgeCount() == 1 ? "" : "s", pose.max_bend);
   return kExitOk;
 }
 
@@ -85,18 +128,30 @@ void setupDeform(CLI::App& app) {
       app.add_subcommand("deform", "Write the deformed mesh of a scene at one pose");
   command->footer(
       "Skins every mesh at the pose and adds the bulges of its joints. OUT.obj keeps the\n"
-      "input's vertex order; OUT.glb/.gltf is the scene with its meshes replaced by the\n"
-      "deformed ones, as static meshes. The animation is the first one unless named.\n\n"
+      "input's vertex order and is in world space, as a viewer shows the scene (a skinned\n"
+      "mesh node's own transform has no effect, as glTF says); --space mesh writes the\n"
+      "mesh node's own coordinates instead. OUT.glb/.gltf is the scene with its meshes\n"
+      "replaced by the deformed ones, as static meshes under their nodes. The animation\n"
+      "is the first one unless named. Several --time values write one file each: the\n"
+      "run of '#' in OUT's name becomes the value's index (0-based, zero-padded).\n\n"
       "Example:\n  bulge deform wire/arm.gltf --time 1.0 -o arm_bent.obj\n"
-      "  bulge deform wire/hero.glb --animation walk --frame 12 --fps 30 -o hero12.glb");
+      "  bulge deform wire/hero.glb --animation walk --frame 12 --fps 30 -o hero12.glb\n"
+      "  bulge deform wire/arm.gltf --time 0 --time 0.5 --time 1 -o frames/arm_##.obj");
   command->add_option("SCENE", options->scene, "The .gltf or .glb scene")->required();
   command->add_option("-o,--output", options->output, "OUT.obj, OUT.glb or OUT.gltf")->required();
-  auto* time = command->add_option("--time", options->time, "Time in seconds (default 0)");
+  auto* time = command->add_option("--time", options->times,
+                                   "Time in seconds (default 0); give it again for more files");
+  time->allow_extra_args(false);
   auto* frame = command->add_option("--frame", options->frame, "Frame number, at --fps");
   time->excludes(frame);
   command->add_option("--fps", options->fps, "Frames per second for --frame (default 24)");
   command->add_option("--animation", options->animation,
                       "Animation name or index (default: the first)");
+  command
+      ->add_option("--space", options->space,
+                   "Space of OUT.obj: world (default, what a viewer shows) or mesh (the skinned "
+                   "mesh node's own)")
+      ->each([options](const std::string&) { options->space_given = true; });
   addProjectOptions(command, options->project);
   command->callback([options] { exitCode() = runDeform(*options); });
 }
