@@ -165,6 +165,159 @@ TEST(Character, BakeAtFpsSamplesUniformly) {
   EXPECT_DOUBLE_EQ(last_progress, 1.0);
 }
 
+// The largest |baked weight - A| / |factor| over `samples` instants spread
+// over every animation (not only keys), every bulge of every bound primitive:
+// the weight as glTF interpolates it, A as the deformer computes it.
+double largestWeightError(const SceneDocument& source, const SceneDocument& baked,
+                          const Character& character, int samples) {
+  double worst = 0;
+  const auto infos = animations(source);
+  for (std::size_t a = 0; a < infos.size(); ++a) {
+    for (int i = 0; i <= samples; ++i) {
+      // A 32-bit float instant, as key times are: inside the one-float gap
+      // around a STEP sampler's jump no pair of keys can follow it.
+      const double t = static_cast<float>(infos[a].duration * i / samples);
+      for (const BoundPrimitive& p : character.primitives) {
+        const SkinnedPrimitive& primitive = skinnedPrimitives(baked)[p.primitive];
+        const std::vector<MorphTarget> targets = readMorphTargets(baked, p.primitive);
+        const std::vector<double> weights =
+            morphWeightsAt(baked, primitive.node, static_cast<int>(a), t);
+        const auto amounts =
+            computeAmounts(p.bound, poseAt(source, p.primitive, static_cast<int>(a), t));
+        const auto& joints = sceneSkins(source)[primitive.skin].skeleton.joints;
+        for (std::size_t f = 0; f < p.bound.fields.size(); ++f) {
+          const BulgeField& field = p.bound.fields[f];
+          if (field.vertex_count == 0) continue;
+          const std::string name =
+              "bulge_" + joints[field.joint].name + "_" + std::to_string(field.code);
+          std::size_t k = 0;
+          while (k < targets.size() && targets[k].name != name) ++k;
+          EXPECT_LT(k, targets.size()) << name;
+          if (k >= targets.size() || k >= weights.size()) continue;
+          worst = std::max(worst, std::fabs(weights[k] - amounts[f].amount) / field.factor);
+        }
+      }
+    }
+  }
+  return worst;
+}
+
+// Between keys as well as at them: the weight stays within the tolerance
+// (0.1 % of the factor by default) of the amount, where the old bake at
+// keyframe times cut the corner at bulge_angle by 3.9 % of the bulge.
+TEST(Character, BakedWeightsStayWithinToleranceBetweenKeys) {
+  SceneDocument scene = bulgedArm();
+  const Catalogue catalogue = defaultCatalogue();
+  CharacterBind bind = bindCharacter(scene, catalogue);
+  ASSERT_TRUE(bind.ok());
+  SceneDocument baked = scene;
+  BakeResult bake = bakeCharacter(baked, catalogue);
+  ASSERT_TRUE(bake.ok());
+  ASSERT_EQ(bake.channels.size(), 1u);
+  EXPECT_EQ(bake.channels[0].animation, "elbow_bend");
+  EXPECT_EQ(bake.channels[0].node, "arm");
+  EXPECT_LE(bake.channels[0].max_error, 0.001);
+  // 21 keyframes, and A is piecewise linear in them (slerp about one axis)
+  // but for the corners at 90 degrees: fewer keys than keyframes + corners.
+  EXPECT_LE(bake.channels[0].keys, 23u);
+  const double error = largestWeightError(scene, baked, bind.character, 1000);
+  EXPECT_LE(error, 0.001 + 1e-6);
+
+  SceneDocument at_keyframes = scene;
+  BakeOptions fps;
+  fps.fps = 10;  // the keyframe times: the corner at 90 degrees is cut
+  ASSERT_TRUE(bakeCharacter(at_keyframes, catalogue, fps).ok());
+  EXPECT_GT(largestWeightError(scene, at_keyframes, bind.character, 1000), 0.02);
+}
+
+// A STEP sampler jumps at its keys: the bake keeps the instant just before
+// each jump, so the linear weights jump too.
+TEST(Character, BakeFollowsAStepSampler) {
+  SceneDocument linear = bulgedArm();
+  const SceneBytes bytes = encodeScene(linear, false);
+  ASSERT_FALSE(bytes.error.has_value());
+  std::string text(bytes.bytes.begin(), bytes.bytes.end());
+  const std::string from = "\"LINEAR\"";  // only an interpolation is spelt so
+  const auto at = text.find(from);
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, from.size(), "\"STEP\"");
+  SceneLoadResult loaded = loadSceneFromMemory(
+      std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()), "step.gltf");
+  ASSERT_TRUE(loaded.document.has_value());
+  SceneDocument scene = std::move(*loaded.document);
+  const Catalogue catalogue = defaultCatalogue();
+  CharacterBind bind = bindCharacter(scene, catalogue);
+  ASSERT_TRUE(bind.ok());
+  SceneDocument baked = scene;
+  BakeResult bake = bakeCharacter(baked, catalogue);
+  ASSERT_TRUE(bake.ok());
+  EXPECT_LE(largestWeightError(scene, baked, bind.character, 1000), 0.001 + 1e-6);
+}
+
+TEST(Character, TighterToleranceGivesMoreKeysOnARealCurve) {
+  SceneDocument scene = bulgedArm();
+  const Catalogue catalogue = defaultCatalogue();
+  SceneDocument loose = scene, tight = scene;
+  BakeOptions a, b;
+  a.tolerance = 0.05;
+  b.tolerance = 1e-5;
+  BakeResult ra = bakeCharacter(loose, catalogue, a);
+  BakeResult rb = bakeCharacter(tight, catalogue, b);
+  ASSERT_TRUE(ra.ok());
+  ASSERT_TRUE(rb.ok());
+  EXPECT_LE(ra.channels[0].keys, rb.channels[0].keys);
+  EXPECT_LE(rb.channels[0].max_error, 1e-5);
+  BakeOptions bad;
+  bad.tolerance = 0;
+  SceneDocument untouched = scene;
+  EXPECT_FALSE(bakeCharacter(untouched, catalogue, bad).ok());
+}
+
+// Sparse and quantized targets read back as the fields they were made from.
+TEST(Character, SparseAndQuantizedTargetsReadBack) {
+  SceneDocument scene = bulgedArm();
+  const Catalogue catalogue = defaultCatalogue();
+  CharacterBind bind = bindCharacter(scene, catalogue);
+  ASSERT_TRUE(bind.ok());
+  const BulgeField& field = bind.character.primitives[0].bound.fields[0];
+  for (bool quantize : {false, true}) {
+    SceneDocument baked = scene;
+    BakeOptions options;
+    options.quantize = quantize;
+    BakeResult bake = bakeCharacter(baked, catalogue, options);
+    ASSERT_TRUE(bake.ok());
+    ASSERT_EQ(bake.targets.size(), 1u);
+    const MorphTargetEncoding& e = bake.targets[0].encoding;
+    EXPECT_TRUE(e.sparse_positions);
+    EXPECT_TRUE(e.sparse_normals);
+    EXPECT_EQ(e.index_component_type, 5123);  // 4754 vertices: 16-bit indices
+    EXPECT_EQ(e.quantized, quantize);
+    EXPECT_LT(bake.targets[0].moved_vertices, bake.targets[0].vertex_count / 2);
+    // Through the bytes a viewer gets.
+    const SceneBytes bytes = encodeScene(baked, true);
+    ASSERT_FALSE(bytes.error.has_value());
+    SceneLoadResult loaded = loadSceneFromMemory(bytes.bytes, "baked.glb");
+    ASSERT_TRUE(loaded.document.has_value());
+    const std::vector<MorphTarget> targets = readMorphTargets(*loaded.document, 0);
+    ASSERT_EQ(targets.size(), 1u);
+    double scale = 0;
+    for (float v : field.position_deltas) scale = std::max(scale, std::fabs(double(v)));
+    for (float v : field.normal_deltas) scale = std::max(scale, std::fabs(double(v)));
+    const double step = quantize ? 1.0 / 32767 : 0.0;
+    ASSERT_EQ(targets[0].position_deltas.size(), field.position_deltas.size());
+    ASSERT_EQ(targets[0].normal_deltas.size(), field.normal_deltas.size());
+    for (std::size_t i = 0; i < field.position_deltas.size(); ++i) {
+      // Quantized, the stored value is delta / scale; the weight carries the scale.
+      const double read =
+          quantize ? targets[0].position_deltas[i] * scale : double(targets[0].position_deltas[i]);
+      ASSERT_NEAR(read, field.position_deltas[i], scale * step * 0.51 + 1e-12) << i;
+      const double read_normal =
+          quantize ? targets[0].normal_deltas[i] * scale : double(targets[0].normal_deltas[i]);
+      ASSERT_NEAR(read_normal, field.normal_deltas[i], scale * step * 0.51 + 1e-12) << i;
+    }
+  }
+}
+
 TEST(Character, FailedBakeLeavesDocumentUntouched) {
   SceneDocument scene = bulgedArm(999);
   const std::vector<std::uint8_t> before = encodeScene(scene, true).bytes;
@@ -270,9 +423,13 @@ TEST(Character, RealCharacterBakesAndValidates) {
   ASSERT_EQ(largest_by_joint.size(), 4u);
   for (const auto& [joint, largest] : largest_by_joint) EXPECT_GT(largest, 0.0) << joint;
 
+  SceneDocument unbaked = scene;
   BakeResult bake = bakeCharacter(scene, catalogue);
   ASSERT_TRUE(bake.ok());
   EXPECT_GE(bake.targets.size(), 4u);
+  // Its bends curve (several joints, slerp about changing axes): the keys
+  // still hold the weights within 0.1 % of the factor between them.
+  EXPECT_LE(largestWeightError(unbaked, scene, bind.character, 700), 0.001 + 1e-6);
   const auto baked = dir / "BCN_Epileptic_bulged.glb";
   ASSERT_FALSE(saveScene(scene, baked).has_value());
   std::string report;
