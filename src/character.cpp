@@ -135,15 +135,7 @@ class KeyPlacer {
  private:
   // Largest |lerp - A| over the bulges at t, each over its tolerance.
   double errorAt(double a, double b, double t, const std::vector<BulgeAmount>& truth) {
-    const auto& va = at(a);
-    const auto& vb = at(b);
-    const double s = b > a ? (t - a) / (b - a) : 0;
-    double worst = 0;
-    for (std::size_t f = 0; f < truth.size(); ++f) {
-      const double lerp = va[f].amount + s * (vb[f].amount - va[f].amount);
-      worst = std::max(worst, std::fabs(lerp - truth[f].amount) / tolerances_[f]);
-    }
-    return worst;
+    return lineError(a, at(a), b, at(b), t, truth);
   }
 
   // Instants in (a, b) where a bend crosses its bulge_angle or leaves 0: the
@@ -197,30 +189,64 @@ class KeyPlacer {
     refine(s, b, depth + 1);
   }
 
-  // The fewest keys, taken from the instants evaluated, whose interpolation
-  // stays within tolerance at every one of them: from each key, the furthest
-  // next key that does.
+  // Few keys, taken from the instants evaluated, whose interpolation stays
+  // within tolerance at every one of them: from each key, the next is found by
+  // doubling the reach while the line fits and then halving between the last
+  // fit and the first miss, so a long still stretch costs its length times a
+  // logarithm, not its square.
   std::vector<double> simplify() {
     std::vector<double> times;
+    std::vector<const std::vector<BulgeAmount>*> values;
     times.reserve(samples_.size());
-    for (const auto& entry : samples_) times.push_back(entry.first);
+    for (const auto& [t, v] : samples_) {
+      times.push_back(t);
+      values.push_back(&v);
+    }
+    const auto fits = [&](std::size_t i, std::size_t j) {
+      for (std::size_t m = i + 1; m < j; ++m) {
+        if (lineError(times[i], *values[i], times[j], *values[j], times[m], *values[m]) > 1)
+          return false;
+      }
+      return true;
+    };
     std::vector<double> keys;
     if (times.empty()) return keys;
+    const std::size_t last = times.size() - 1;
     std::size_t i = 0;
     keys.push_back(times[0]);
-    while (i + 1 < times.size()) {
-      std::size_t best = i + 1;
-      for (std::size_t j = i + 2; j < times.size(); ++j) {
-        bool fits = true;
-        for (std::size_t m = i + 1; m < j && fits; ++m)
-          fits = errorAt(times[i], times[j], times[m], at(times[m])) <= 1;
-        if (!fits) break;
-        best = j;
+    while (i < last) {
+      std::size_t good = i + 1, step = 1;
+      std::size_t bad = last + 1;
+      while (good < last) {
+        const std::size_t probe = std::min(last, i + 1 + 2 * step);
+        if (!fits(i, probe)) {
+          bad = probe;
+          break;
+        }
+        good = probe;
+        step *= 2;
       }
-      keys.push_back(times[best]);
-      i = best;
+      while (bad - good > 1) {
+        const std::size_t middle = good + (bad - good) / 2;
+        (fits(i, middle) ? good : bad) = middle;
+      }
+      keys.push_back(times[good]);
+      i = good;
     }
     return keys;
+  }
+
+  // errorAt with the values at hand.
+  double lineError(double a, const std::vector<BulgeAmount>& va, double b,
+                   const std::vector<BulgeAmount>& vb, double t,
+                   const std::vector<BulgeAmount>& truth) const {
+    const double s = b > a ? (t - a) / (b - a) : 0;
+    double worst = 0;
+    for (std::size_t f = 0; f < truth.size(); ++f) {
+      const double lerp = va[f].amount + s * (vb[f].amount - va[f].amount);
+      worst = std::max(worst, std::fabs(lerp - truth[f].amount) / tolerances_[f]);
+    }
+    return worst;
   }
 
   static constexpr double kStill = 1e-9;  // degrees: a bend below this is no bend
