@@ -104,6 +104,7 @@ class KeyPlacer {
       findKinks(a, b, candidates);
     }
     std::vector<double> keys(candidates.begin(), candidates.end());
+    for (double t : keys) (void)at(t);  // a single keyframe is a single key
     for (std::size_t k = 0; k + 1 < keys.size(); ++k) refine(keys[k], keys[k + 1], 0);
     return simplify();
   }
@@ -420,19 +421,22 @@ BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
         factors.push_back(std::max(std::fabs(field.factor), 1e-12));
         tolerances.push_back(options.tolerance * factors.back());
       }
+      // Errors are measured in units of the tolerance when placing keys, of
+      // the factor at a fixed rate; either way reported as a fraction of the factor.
+      const bool fixed_rate = options.fps > 0;
+      KeyPlacer placer(evaluate, angles, fixed_rate ? factors : tolerances);
       std::vector<double> keys;
-      if (options.fps > 0) {
+      if (fixed_rate) {
         for (double t : sampleTimes(infos[a], options.fps)) keys.push_back(asFloat(t));
+        keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
       } else {
         std::vector<double> breakpoints;
         for (double t : infos[a].times) breakpoints.push_back(asFloat(t));
         breakpoints.erase(std::unique(breakpoints.begin(), breakpoints.end()), breakpoints.end());
-        keys = KeyPlacer(evaluate, angles, tolerances).place(breakpoints);
+        keys = placer.place(breakpoints);
       }
-      keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
-      // The error left, as a fraction of each bulge's factor.
-      KeyPlacer checker(evaluate, angles, factors);
-      const auto [error, error_time] = checker.largestError(keys);
+      auto [error, error_time] = placer.largestError(keys);
+      if (!fixed_rate) error *= options.tolerance;
 
       std::vector<float> weights;
       weights.reserve(keys.size() * (static_cast<std::size_t>(ours_first) + driven.size()));
@@ -443,7 +447,7 @@ BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
           weights.push_back(k < static_cast<int>(existing.size()) ? static_cast<float>(existing[k])
                                                                   : 0.f);
         }
-        const std::vector<BulgeAmount>& amounts = checker.at(t);
+        const std::vector<BulgeAmount>& amounts = placer.at(t);
         for (std::size_t i = 0; i < driven.size(); ++i) {
           const Driven& d = driven[i];
           weights.push_back(static_cast<float>(amounts[i].amount * d.weight_scale));
@@ -461,8 +465,8 @@ BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
         result.diagnostics.push_back(std::move(warning));
       } else {
         any = true;
-        result.channels.push_back({infos[a].name, nodeName(document, node), keys.size(),
-                                   error * options.tolerance, error_time});
+        result.channels.push_back(
+            {infos[a].name, nodeName(document, node), keys.size(), error, error_time});
       }
       ++done;
       if (options.progress && total > 0) options.progress(static_cast<double>(done) / total);

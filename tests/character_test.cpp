@@ -226,7 +226,10 @@ TEST(Character, BakedWeightsStayWithinToleranceBetweenKeys) {
   SceneDocument at_keyframes = scene;
   BakeOptions fps;
   fps.fps = 10;  // the keyframe times: the corner at 90 degrees is cut
-  ASSERT_TRUE(bakeCharacter(at_keyframes, catalogue, fps).ok());
+  BakeResult fixed = bakeCharacter(at_keyframes, catalogue, fps);
+  ASSERT_TRUE(fixed.ok());
+  ASSERT_EQ(fixed.channels.size(), 1u);
+  EXPECT_GT(fixed.channels[0].max_error, 0.02);  // the bake says what the fixed rate cuts
   EXPECT_GT(largestWeightError(scene, at_keyframes, bind.character, 1000), 0.02);
 }
 
