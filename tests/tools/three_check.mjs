@@ -18,7 +18,8 @@
 //       absolute distance D in scene units instead (for files without bulges).
 //   node tests/tools/three_check.mjs targets BAKED SOURCE MAX_RATIO
 //       fails unless BAKED is at most MAX_RATIO times the size of SOURCE and every
-//       morph target that moves fewer than half of its primitive's vertices is sparse.
+//       morph target that moves fewer than half of its primitive's vertices is sparse
+//       (its POSITION and its NORMAL accessor).
 //
 // OBJ objects are matched to three's meshes by name, "MESH[PRIMITIVE]" as bulge writes them.
 // Images and textures are dropped before loading (node has no image decoder; geometry
@@ -264,8 +265,10 @@ async function targets(baked, source, maxRatio) {
       for (let v = 0; v < attribute.count; ++v) {
         if (attribute.getX(v) !== 0 || attribute.getY(v) !== 0 || attribute.getZ(v) !== 0) ++moved;
       }
-      const accessor = json.accessors[primitive.targets[t].POSITION];
-      const isSparse = accessor.sparse !== undefined || (accessor.bufferView === undefined && moved === 0);
+      // Both attributes: a NORMAL accessor, when the target has one, must be sparse too.
+      const sparseOrEmpty = (index) => index === undefined || json.accessors[index].sparse !== undefined ||
+        json.accessors[index].bufferView === undefined;
+      const isSparse = sparseOrEmpty(primitive.targets[t].POSITION) && sparseOrEmpty(primitive.targets[t].NORMAL);
       ++checked;
       if (isSparse) ++sparse;
       if (moved * 2 < attribute.count && !isSparse) {
