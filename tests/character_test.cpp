@@ -321,6 +321,49 @@ TEST(Character, SparseAndQuantizedTargetsReadBack) {
   }
 }
 
+bool validatorAccepts(const std::filesystem::path& file, std::string* report);
+
+// A target that moves every vertex stays dense, float or int16 (padded to
+// 8-byte elements), and the validator accepts both.
+TEST(Character, DenseTargetsFloatAndQuantizedValidate) {
+  for (bool quantize : {false, true}) {
+    SceneDocument scene = makeDemoArmScene();
+    const std::size_t values = skinnedPrimitives(scene)[0].geometry.positions.size();
+    MorphTarget target;
+    target.name = "everywhere";
+    for (std::size_t i = 0; i < values; ++i) {
+      target.position_deltas.push_back(0.01f * static_cast<float>(i % 7) - 0.02f + 1e-3f);
+      target.normal_deltas.push_back(0.001f * static_cast<float>(i % 5) + 1e-4f);
+    }
+    MorphTargetOptions options;
+    options.quantize = quantize;
+    MorphTargetsAdded added = addMorphTargets(scene, 0, std::span(&target, 1), options);
+    ASSERT_FALSE(added.error.has_value());
+    ASSERT_EQ(added.encodings.size(), 1u);
+    EXPECT_FALSE(added.encodings[0].sparse_positions);
+    EXPECT_FALSE(added.encodings[0].sparse_normals);
+    EXPECT_EQ(added.encodings[0].quantized, quantize);
+    const auto dir = makeScratchDir(quantize ? "dense_quantized" : "dense_float");
+    const auto file = dir / "dense.glb";
+    ASSERT_FALSE(saveScene(scene, file).has_value());
+    std::string report;
+    EXPECT_TRUE(validatorAccepts(file, &report)) << report;
+    SceneLoadResult loaded = loadScene(file);
+    ASSERT_TRUE(loaded.document.has_value());
+    const std::vector<MorphTarget> read = readMorphTargets(*loaded.document, 0);
+    ASSERT_EQ(read.size(), 1u);
+    ASSERT_EQ(read[0].position_deltas.size(), values);
+    const double s = added.weight_scales[0];
+    for (std::size_t i = 0; i < values; ++i) {
+      ASSERT_NEAR(read[0].position_deltas[i] * s, target.position_deltas[i],
+                  quantize ? s / 32767 : 0.0)
+          << i;
+      ASSERT_NEAR(read[0].normal_deltas[i] * s, target.normal_deltas[i], quantize ? s / 32767 : 0.0)
+          << i;
+    }
+  }
+}
+
 TEST(Character, FailedBakeLeavesDocumentUntouched) {
   SceneDocument scene = bulgedArm(999);
   const std::vector<std::uint8_t> before = encodeScene(scene, true).bytes;
