@@ -124,8 +124,8 @@ int runDeform(const DeformOptions& options) {
 
 void setupDeform(CLI::App& app) {
   auto options = std::make_shared<DeformOptions>();
-  CLI::App* command =
-      app.add_subcommand("deform", "Write the deformed mesh of a scene at one pose");
+  CLI::App* command = app.add_subcommand(
+      "deform", "Write the deformed mesh of a scene at one pose, or one file per --time");
   command->footer(
       "Skins every mesh at the pose and adds the bulges of its joints. OUT.obj keeps the\n"
       "input's vertex order and is in world space, as a viewer shows the scene (a skinned\n"
