@@ -38,6 +38,8 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# bulge import (src/import*.cpp) reads FBX, COLLADA and the rest through assimp.
+pkg_check_modules(ASSIMP REQUIRED IMPORTED_TARGET assimp)
 
 # Files compiled into the library so that the installed tool works alone.
 function(bulgekit_embed symbol base out)
@@ -85,6 +87,7 @@ target_include_directories(bulgekit PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE
 target_link_libraries(bulgekit
   PUBLIC Threads::Threads
   PRIVATE fmt::fmt nlohmann_json::nlohmann_json tinygltf Eigen3::Eigen PkgConfig::CAIRO PkgConfig::HTTPLIB)
+target_link_libraries(bulgekit PRIVATE PkgConfig::ASSIMP)
 
 file(GLOB BULGE_TOOL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/bulge/*.cpp)
 add_executable(bulge ${BULGE_TOOL_SOURCES})

@@ -12,7 +12,7 @@ packages=(
   libcpp-httplib-dev libcairo2-dev fonts-dejavu-core
   libgtest-dev libgmock-dev libbenchmark-dev librapidcheck-dev
   clang libclang-rt-14-dev clang-format
-  assimp-testmodels assimp-utils
+  assimp-testmodels assimp-utils libassimp-dev
   chromium
   nodejs npm
   util-linux tmux
