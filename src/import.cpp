@@ -283,6 +283,12 @@ std::optional<Diagnostic> saveImport(const ImportResult& result,
                                      const std::filesystem::path& output) {
   if (!result.document) return error(fmt::format("nothing to write to '{}'", output.string()));
   const std::filesystem::path dir = output.parent_path();
+  if (!dir.empty()) {
+    std::error_code failure;
+    std::filesystem::create_directories(dir, failure);
+    if (failure)
+      return error(fmt::format("cannot make the folder '{}': {}", dir.string(), failure.message()));
+  }
   for (const ImportedTexture& texture : result.textures) {
     const std::filesystem::path target = dir / texture.uri;
     const std::string failure = writeFileAtomically(

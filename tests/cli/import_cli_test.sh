@@ -108,6 +108,16 @@ assert_eq "$vertices" "$(assimp info "$models/B3D/WusonBlitz.b3d" -tri -jiv | se
   "B3D vertices against assimp info"
 validate "$work/p/wire/wuson_b3d.glb"
 
+# Textures are copied beside the scene (its folder made when missing), named
+# after its stem, and the validator finds them there.
+assert_exit 0 "$BULGE" import "$models/IQM/mrfixit.iqm" -o "$work/new/folder/fixit.glb"
+assert_contains "$out" "2 textures"
+cmp -s "$work/new/folder/fixit_Body.jpg" "$models/IQM/Body.jpg" || fail "Body.jpg was not copied as it is"
+cmp -s "$work/new/folder/fixit_Head.jpg" "$models/IQM/Head.jpg" || fail "Head.jpg was not copied as it is"
+validate "$work/new/folder/fixit.glb"
+grep -q '"uri":"fixit_Body.jpg"' <(python3 -c "import json,sys,struct; b=open(sys.argv[1],'rb').read(); l=struct.unpack('<I',b[12:16])[0]; print(json.dumps(json.loads(b[20:20+l]),separators=(',',':')))" "$work/new/folder/fixit.glb") \
+  || fail "the scene does not reference fixit_Body.jpg beside it"
+
 # Joint names are kept: assign, bake, and play the bake in three.js.
 assert_exit 0 "$BULGE" assign "$work/p/wire/huesitos_m.glb" Bone.002 5 --factor 1 --angle 45
 assert_exit 0 "$BULGE" bake "$work/p/wire/huesitos_m.glb" -o "$work/huesitos_baked.glb"
