@@ -135,11 +135,6 @@ std::optional<Loaded> readWithAssimp(const std::filesystem::path& path,
   return loaded;
 }
 
-std::string aiName(const aiString& name, const char* fallback, unsigned index) {
-  if (name.length > 0) return std::string(name.C_Str(), name.length);
-  return fmt::format("{}{}", fallback, index);
-}
-
 const aiNode* findNode(const aiNode* node, const aiString& name) {
   if (node->mName == name) return node;
   for (unsigned i = 0; i < node->mNumChildren; ++i)
@@ -177,7 +172,7 @@ ImportInventory takeInventory(const aiScene& scene, const std::string& format) {
   for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
     const aiMesh& mesh = *scene.mMeshes[m];
     ImportedMesh entry;
-    entry.name = aiName(mesh.mName, "mesh", m);
+    entry.name = importName(mesh.mName, "mesh", m);
     entry.vertices = mesh.mNumVertices;
     for (unsigned f = 0; f < mesh.mNumFaces; ++f)
       if (mesh.mFaces[f].mNumIndices == 3) ++entry.triangles;
@@ -203,19 +198,20 @@ ImportInventory takeInventory(const aiScene& scene, const std::string& format) {
     };
     const aiNode* root = bone_nodes.front();
     while (root->mParent != nullptr && isBone(root->mParent)) root = root->mParent;
-    const std::string root_name = aiName(root->mName, "node", 0);
+    const std::string root_name = importName(root->mName, "node", 0);
     auto it = std::find_if(inventory.skeletons.begin(), inventory.skeletons.end(),
                            [&](const ImportedSkeleton& s) { return s.root == root_name; });
     if (it == inventory.skeletons.end()) {
-      inventory.skeletons.push_back({root_name, 0, 0});
+      inventory.skeletons.push_back({root_name, static_cast<int>(mesh.mNumBones), 0});
       it = inventory.skeletons.end() - 1;
     }
     it->bones = std::max(it->bones, static_cast<int>(mesh.mNumBones));
+    it->joints = std::max(it->joints, it->bones);
   }
   for (unsigned a = 0; a < scene.mNumAnimations; ++a) {
     const aiAnimation& animation = *scene.mAnimations[a];
     const double tps = animation.mTicksPerSecond > 0 ? animation.mTicksPerSecond : 25.0;
-    inventory.animations.push_back({aiName(animation.mName, "animation", a),
+    inventory.animations.push_back({importName(animation.mName, "animation", a),
                                     animation.mDuration / tps,
                                     static_cast<int>(animation.mNumChannels)});
     if (animation.mNumMeshChannels + animation.mNumMorphMeshChannels > 0)

@@ -15,18 +15,6 @@ namespace bulgekit {
 
 namespace {
 
-Diagnostic warning(const std::string& name, std::string message) {
-  Diagnostic d;
-  d.severity = Severity::kWarning;
-  d.message = name + ": " + std::move(message);
-  return d;
-}
-
-std::string aiName(const aiString& name, const char* fallback, unsigned index) {
-  if (name.length > 0) return std::string(name.C_Str(), name.length);
-  return fmt::format("{}{}", fallback, index);
-}
-
 // assimp matrices are row-major with the translation in the fourth column;
 // glTF's are column-major. Uniform scaling of the whole scene only scales
 // translations (every matrix is conjugated by the same scale).
@@ -71,19 +59,6 @@ struct SkinGroup {
   std::set<int> bones;                // joints that carry weights somewhere
 };
 
-std::string fileNameFor(const std::string& prefix, std::string name) {
-  for (char& c : name)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '_')) c = '_';
-  return prefix + name;
-}
-
-bool isPng(const std::vector<std::uint8_t>& b) {
-  return b.size() > 8 && b[0] == 0x89 && b[1] == 'P' && b[2] == 'N' && b[3] == 'G';
-}
-bool isJpeg(const std::vector<std::uint8_t>& b) {
-  return b.size() > 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF;
-}
-
 class Builder {
  public:
   Builder(const BuildInput& input, ImportResult& result, SceneDocument::Impl& impl)
@@ -98,18 +73,18 @@ class Builder {
       globals_[i] = parents_[i] < 0
                         ? locals_[i]
                         : multiply(globals_[static_cast<std::size_t>(parents_[i])], locals_[i]);
-    addMaterials();
+    textured_materials_ = addImportedMaterials(in_, impl_, result_);
     collectInstances();
     for (const MeshInstance& instance : instances_) addMesh(instance);
     writeSkins();
-    addAnimations();
+    addImportedAnimations(in_, by_name_, impl_, result_);
     tinygltf::Scene gltf_scene;
-    gltf_scene.name = aiName(scene_.mRootNode->mName, "scene", 0);
+    gltf_scene.name = importName(scene_.mRootNode->mName, "scene", 0);
     gltf_scene.nodes = {0};
     impl_.model.scenes.push_back(std::move(gltf_scene));
     impl_.model.defaultScene = 0;
     if (lost_weight_ > 0)
-      result_.diagnostics.push_back(warning(
+      result_.diagnostics.push_back(importWarning(
           in_.name, fmt::format("{} vertices had more than {} joint influences; the smallest were "
                                 "dropped and the rest renormalised",
                                 lost_weight_, in_.max_influences)));
@@ -120,7 +95,7 @@ class Builder {
   void addNode(const aiNode* node, int parent) {
     const int index = static_cast<int>(impl_.model.nodes.size());
     tinygltf::Node gltf;
-    gltf.name = aiName(node->mName, "node", static_cast<unsigned>(index));
+    gltf.name = importName(node->mName, "node", static_cast<unsigned>(index));
     aiVector3D scaling, position;
     aiQuaternion rotation;
     node->mTransformation.Decompose(scaling, rotation, position);
@@ -137,7 +112,7 @@ class Builder {
     if (s != std::array<double, 3>{1, 1, 1}) gltf.scale = {s[0], s[1], s[2]};
     const Mat4 local = composeTrs(t, r, s);
     if (!nearlyEqual(local, toMat4(node->mTransformation, in_.scale), 1e-4))
-      result_.diagnostics.push_back(warning(
+      result_.diagnostics.push_back(importWarning(
           in_.name, fmt::format("node '{}' has a sheared transform, which glTF cannot hold; its "
                                 "nearest translation, rotation and scale were kept",
                                 gltf.name)));
@@ -151,110 +126,9 @@ class Builder {
     for (unsigned i = 0; i < node->mNumChildren; ++i) addNode(node->mChildren[i], index);
   }
 
-  // --- materials and textures ----------------------------------------------
-
-  void addMaterials() {
-    for (unsigned m = 0; m < scene_.mNumMaterials; ++m) {
-      const aiMaterial& source = *scene_.mMaterials[m];
-      tinygltf::Material material;
-      aiString name;
-      if (source.Get(AI_MATKEY_NAME, name) == AI_SUCCESS) material.name = name.C_Str();
-      aiColor4D color(0.8f, 0.8f, 0.8f, 1.0f);
-      if (source.Get(AI_MATKEY_BASE_COLOR, color) != AI_SUCCESS)
-        source.Get(AI_MATKEY_COLOR_DIFFUSE, color);
-      float opacity = 1;
-      if (source.Get(AI_MATKEY_OPACITY, opacity) == AI_SUCCESS && opacity >= 0 && opacity <= 1)
-        color.a = std::min(color.a, opacity);
-      const auto unit = [](float v) {
-        return std::isfinite(v) ? std::clamp<double>(v, 0, 1) : 1.0;
-      };
-      material.pbrMetallicRoughness.baseColorFactor = {unit(color.r), unit(color.g), unit(color.b),
-                                                       unit(color.a)};
-      if (material.pbrMetallicRoughness.baseColorFactor[3] < 1) material.alphaMode = "BLEND";
-      material.pbrMetallicRoughness.metallicFactor = 0.0;
-      material.pbrMetallicRoughness.roughnessFactor = 0.8;
-      aiString path;
-      if (source.GetTexture(aiTextureType_BASE_COLOR, 0, &path) == AI_SUCCESS ||
-          source.GetTexture(aiTextureType_DIFFUSE, 0, &path) == AI_SUCCESS) {
-        const int texture = textureFor(path.C_Str(), material.name);
-        if (texture >= 0) {
-          material.pbrMetallicRoughness.baseColorTexture.index = texture;
-          textured_materials_.insert(static_cast<int>(m));
-        }
-      }
-      impl_.model.materials.push_back(std::move(material));
-    }
-  }
-
-  int textureFor(const std::string& path, const std::string& material) {
-    if (const auto it = textures_.find(path); it != textures_.end()) return it->second;
-    int texture = -1;
-    std::vector<std::uint8_t> bytes;
-    std::string file;
-    if (const aiTexture* embedded = scene_.GetEmbeddedTexture(path.c_str())) {
-      if (embedded->mHeight == 0) {
-        const auto* p = reinterpret_cast<const std::uint8_t*>(embedded->pcData);
-        bytes.assign(p, p + embedded->mWidth);
-      }
-      file = embedded->mFilename.length > 0
-                 ? std::filesystem::path(embedded->mFilename.C_Str()).filename().string()
-                 : fmt::format("texture{}", textures_.size());
-    } else {
-      // Only beside the source, or below it: a model names no file elsewhere.
-      std::string normal = path;
-      std::replace(normal.begin(), normal.end(), '\\', '/');
-      const std::filesystem::path relative = std::filesystem::path(normal).lexically_normal();
-      std::vector<std::filesystem::path> candidates;
-      if (relative.is_relative() && !relative.empty() && *relative.begin() != "..")
-        candidates.push_back(in_.source_dir / relative);
-      candidates.push_back(in_.source_dir / relative.filename());
-      std::string why;
-      for (const auto& candidate : candidates) {
-        TextureRead read = readTextureFile(candidate);
-        if (read.error.empty()) {
-          bytes = std::move(read.bytes);
-          break;
-        }
-        why = read.error;
-      }
-      file = relative.filename().string();
-      if (bytes.empty()) {
-        result_.diagnostics.push_back(
-            warning(in_.name, fmt::format("texture '{}' of material '{}' was not copied: {}", path,
-                                          material, why.empty() ? "not found" : why)));
-        textures_[path] = -1;
-        return -1;
-      }
-    }
-    const bool png = isPng(bytes);
-    if (!png && !isJpeg(bytes)) {
-      result_.diagnostics.push_back(warning(
-          in_.name, fmt::format("texture '{}' of material '{}' was not copied: glTF takes PNG or "
-                                "JPEG images only",
-                                path, material)));
-      textures_[path] = -1;
-      return -1;
-    }
-    std::filesystem::path name(fileNameFor(in_.texture_prefix, file));
-    name.replace_extension(png ? ".png" : ".jpg");
-    tinygltf::Image image;
-    image.uri = name.string();
-    image.mimeType = png ? "image/png" : "image/jpeg";
-    impl_.model.images.push_back(std::move(image));
-    tinygltf::Texture gltf_texture;
-    gltf_texture.source = static_cast<int>(impl_.model.images.size() - 1);
-    impl_.model.textures.push_back(std::move(gltf_texture));
-    texture = static_cast<int>(impl_.model.textures.size() - 1);
-    result_.textures.push_back({name.string(), std::move(bytes)});
-    textures_[path] = texture;
-    return texture;
-  }
-
   // --- meshes and skins ----------------------------------------------------
 
   void collectInstances() {
-    const std::size_t first_extra = impl_.model.nodes.size();
-    (void)first_extra;
     for (std::size_t n = 0; n < ai_nodes_.size(); ++n) {
       const aiNode* node = ai_nodes_[n];
       for (unsigned k = 0; k < node->mNumMeshes; ++k) {
@@ -293,7 +167,7 @@ class Builder {
     const auto it = by_name_.find(name);
     if (it == by_name_.end()) return -1;
     if (duplicate_names_.count(name) && warned_duplicates_.insert(name).second)
-      result_.diagnostics.push_back(warning(
+      result_.diagnostics.push_back(importWarning(
           in_.name,
           fmt::format("several nodes are called '{}'; its bone was bound to the first", name)));
     return it->second;
@@ -397,7 +271,7 @@ class Builder {
 
   void addMesh(const MeshInstance& instance) {
     const aiMesh& mesh = *scene_.mMeshes[instance.mesh];
-    const std::string mesh_name = aiName(mesh.mName, "mesh", instance.mesh);
+    const std::string mesh_name = importName(mesh.mName, "mesh", instance.mesh);
     auto& node = impl_.model.nodes[static_cast<std::size_t>(instance.node)];
     if (instance.skin < 0) {
       if (const auto it = static_meshes_.find(instance.mesh); it != static_meshes_.end()) {
@@ -494,6 +368,14 @@ class Builder {
   void addWeights(const MeshInstance& instance, const aiMesh& mesh, const std::string& mesh_name,
                   tinygltf::Primitive& primitive) {
     const std::vector<int>& joints = jointOrder(instance.skin);
+    if (joints.size() > 65536) {
+      Diagnostic d;
+      d.message =
+          fmt::format("cannot import '{}': mesh '{}' has {} joints; glTF indexes at most 65536",
+                      in_.name, mesh_name, joints.size());
+      result_.diagnostics.push_back(std::move(d));
+      return;
+    }
     const auto slot = [&](int node) {
       return static_cast<int>(std::lower_bound(joints.begin(), joints.end(), node) -
                               joints.begin());
@@ -504,7 +386,7 @@ class Builder {
       const aiBone& bone = *mesh.mBones[b];
       const int node = boneNode(bone);
       if (node < 0) {
-        result_.diagnostics.push_back(warning(
+        result_.diagnostics.push_back(importWarning(
             in_.name, fmt::format("bone '{}' of mesh '{}' names no node; its weights were dropped",
                                   bone.mName.C_Str(), mesh_name)));
         continue;
@@ -555,7 +437,7 @@ class Builder {
       }
     }
     if (unweighted > 0)
-      result_.diagnostics.push_back(warning(
+      result_.diagnostics.push_back(importWarning(
           in_.name, fmt::format("{} vertices of mesh '{}' had no weights; they were bound to the "
                                 "skeleton's root joint '{}'",
                                 unweighted, mesh_name,
@@ -613,114 +495,6 @@ class Builder {
     }
   }
 
-  // --- animations ----------------------------------------------------------
-
-  template <typename Key, typename Value>
-  void addSampler(tinygltf::Animation& animation, int node, const char* path, const Key* keys,
-                  unsigned count, double tps, double shift, int type, Value value) {
-    if (count == 0 || keys == nullptr) return;
-    std::vector<float> times;
-    std::vector<float> values;
-    std::array<float, 4> previous{0, 0, 0, 1};
-    for (unsigned k = 0; k < count; ++k) {
-      const double time = keys[k].mTime / tps + shift;
-      if (!std::isfinite(time)) continue;
-      const float t = static_cast<float>(std::max(0.0, time));
-      if (!times.empty() && t <= times.back()) continue;  // glTF keys strictly increase
-      std::array<float, 4> v{};
-      const int width = value(keys[k], v);
-      if (width == 4) {
-        // Keep consecutive quaternions in one hemisphere: the same rotation,
-        // and linear interpolation then takes the short way as assimp does.
-        if (!values.empty() &&
-            v[0] * previous[0] + v[1] * previous[1] + v[2] * previous[2] + v[3] * previous[3] < 0)
-          for (float& c : v) c = -c;
-        previous = v;
-      }
-      bool finite = true;
-      for (int i = 0; i < width; ++i)
-        finite = finite && std::isfinite(v[static_cast<std::size_t>(i)]);
-      if (!finite) continue;
-      times.push_back(t);
-      values.insert(values.end(), v.begin(), v.begin() + width);
-    }
-    if (times.empty()) return;
-    tinygltf::AnimationSampler sampler;
-    sampler.input = addFloatAccessor(impl_, times, TINYGLTF_TYPE_SCALAR, true, 0);
-    sampler.output = addFloatAccessor(impl_, values, type, false, 0);
-    sampler.interpolation = "LINEAR";
-    animation.samplers.push_back(std::move(sampler));
-    tinygltf::AnimationChannel channel;
-    channel.sampler = static_cast<int>(animation.samplers.size() - 1);
-    channel.target_node = node;
-    channel.target_path = path;
-    animation.channels.push_back(std::move(channel));
-  }
-
-  void addAnimations() {
-    for (unsigned a = 0; a < scene_.mNumAnimations; ++a) {
-      const aiAnimation& source = *scene_.mAnimations[a];
-      const double tps = source.mTicksPerSecond > 0 ? source.mTicksPerSecond : 25.0;
-      double earliest = 0;
-      for (unsigned c = 0; c < source.mNumChannels; ++c) {
-        const aiNodeAnim& channel = *source.mChannels[c];
-        if (channel.mNumPositionKeys)
-          earliest = std::min(earliest, channel.mPositionKeys[0].mTime / tps);
-        if (channel.mNumRotationKeys)
-          earliest = std::min(earliest, channel.mRotationKeys[0].mTime / tps);
-        if (channel.mNumScalingKeys)
-          earliest = std::min(earliest, channel.mScalingKeys[0].mTime / tps);
-      }
-      tinygltf::Animation animation;
-      animation.name = aiName(source.mName, "animation", a);
-      if (earliest < 0)
-        result_.diagnostics.push_back(warning(
-            in_.name, fmt::format("animation '{}' starts at {} s; it was shifted to start at 0",
-                                  animation.name, earliest)));
-      const double shift = -earliest;
-      const double scale = in_.scale;
-      for (unsigned c = 0; c < source.mNumChannels; ++c) {
-        const aiNodeAnim& channel = *source.mChannels[c];
-        const std::string name(channel.mNodeName.C_Str(), channel.mNodeName.length);
-        const auto it = by_name_.find(name);
-        if (it == by_name_.end()) {
-          result_.diagnostics.push_back(warning(
-              in_.name, fmt::format("animation '{}' moves '{}', which is no node; that channel "
-                                    "was dropped",
-                                    animation.name, name)));
-          continue;
-        }
-        addSampler(animation, it->second, "translation", channel.mPositionKeys,
-                   channel.mNumPositionKeys, tps, shift, TINYGLTF_TYPE_VEC3,
-                   [scale](const aiVectorKey& key, std::array<float, 4>& v) {
-                     v = {static_cast<float>(key.mValue.x * scale),
-                          static_cast<float>(key.mValue.y * scale),
-                          static_cast<float>(key.mValue.z * scale), 0};
-                     return 3;
-                   });
-        addSampler(animation, it->second, "rotation", channel.mRotationKeys,
-                   channel.mNumRotationKeys, tps, shift, TINYGLTF_TYPE_VEC4,
-                   [](const aiQuatKey& key, std::array<float, 4>& v) {
-                     const aiQuaternion& q = key.mValue;
-                     double n = std::sqrt(double(q.x) * q.x + double(q.y) * q.y +
-                                          double(q.z) * q.z + double(q.w) * q.w);
-                     if (!(n > 0)) n = 1;
-                     v = {static_cast<float>(q.x / n), static_cast<float>(q.y / n),
-                          static_cast<float>(q.z / n), static_cast<float>(q.w / n)};
-                     return 4;
-                   });
-        addSampler(animation, it->second, "scale", channel.mScalingKeys, channel.mNumScalingKeys,
-                   tps, shift, TINYGLTF_TYPE_VEC3,
-                   [](const aiVectorKey& key, std::array<float, 4>& v) {
-                     v = {static_cast<float>(key.mValue.x), static_cast<float>(key.mValue.y),
-                          static_cast<float>(key.mValue.z), 0};
-                     return 3;
-                   });
-      }
-      if (!animation.channels.empty()) impl_.model.animations.push_back(std::move(animation));
-    }
-  }
-
   const BuildInput& in_;
   const aiScene& scene_;
   ImportResult& result_;
@@ -732,7 +506,6 @@ class Builder {
   std::map<std::string, int> by_name_;
   std::set<std::string> duplicate_names_;
   std::set<std::string> warned_duplicates_;
-  std::map<std::string, int> textures_;
   std::set<int> textured_materials_;
   std::vector<MeshInstance> instances_;
   std::vector<SkinGroup> skins_;
@@ -744,12 +517,25 @@ class Builder {
 
 }  // namespace
 
+Diagnostic importWarning(const std::string& name, std::string message) {
+  Diagnostic d;
+  d.severity = Severity::kWarning;
+  d.message = name + ": " + std::move(message);
+  return d;
+}
+
+std::string importName(const aiString& name, const char* fallback, unsigned index) {
+  if (name.length > 0) return std::string(name.C_Str(), name.length);
+  return fmt::format("{}{}", fallback, index);
+}
+
 void buildDocument(const BuildInput& input, ImportResult& result) {
   SceneDocument document;
   auto& impl = SceneAccess::get(document);
   impl.name = input.name;
   Builder builder(input, result, impl);
   builder.run();
+  if (hasErrors(result.diagnostics)) return;
   if (impl.model.meshes.empty()) {
     Diagnostic d;
     d.message = fmt::format("cannot import '{}': it has no triangle mesh", input.name);

@@ -4,10 +4,13 @@
 #include <assimp/scene.h>
 
 #include <filesystem>
+#include <map>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "bulgekit/import.h"
+#include "scene_impl.h"
 
 namespace bulgekit {
 
@@ -23,6 +26,20 @@ struct BuildInput {
 // Fills result.document, result.textures, result.vertices_lost_weight and
 // appends to result.diagnostics (import_build.cpp).
 void buildDocument(const BuildInput& input, ImportResult& result);
+
+// Every material (and its first base-colour texture) appended to the model, in
+// assimp's order; returns the materials that have a texture (import_materials.cpp).
+[[nodiscard]] std::set<int> addImportedMaterials(const BuildInput& input, SceneDocument::Impl& impl,
+                                                 ImportResult& result);
+
+// Every node animation appended to the model; `node_by_name` maps a node name
+// to its glTF node (import_animation.cpp).
+void addImportedAnimations(const BuildInput& input, const std::map<std::string, int>& node_by_name,
+                           SceneDocument::Impl& impl, ImportResult& result);
+
+// "NAME: MESSAGE" as a warning; assimp's name, else FALLBACK<index>.
+[[nodiscard]] Diagnostic importWarning(const std::string& name, std::string message);
+[[nodiscard]] std::string importName(const aiString& name, const char* fallback, unsigned index);
 
 // The bytes of a texture file beside the source, or an error message
 // (regular files only, size checked; import.cpp).

@@ -74,6 +74,8 @@ struct InventoryResult {
 };
 
 // Reads `path` with assimp and lists its skeletons, meshes and animations.
+// Its skeletons count bones only (joints = bones of the largest mesh on that
+// skeleton); importModel's inventory counts the joints the scene gets.
 // Writes nothing. Errors (each message naming the file): not a regular file,
 // larger than kMaxImportBytes, unreadable, or assimp cannot read it.
 [[nodiscard]] InventoryResult inspectModel(const std::filesystem::path& path);

@@ -102,7 +102,7 @@ int runImport(const ImportCommandOptions& options) {
   const std::filesystem::path output =
       options.list ? std::filesystem::path("list.glb") : std::filesystem::path(options.output);
   bulgekit::ImportResult result = bulgekit::importModel(options.input, output, import_options);
-  if (!options.json || !result.document) printDiagnosticsOf(result.diagnostics);
+  printDiagnosticsOf(result.diagnostics);
   if (!result.document) {
     // A file that cannot be opened is an I/O error; one assimp cannot read is faulty input.
     for (const bulgekit::Diagnostic& d : result.diagnostics)
