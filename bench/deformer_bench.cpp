@@ -1,23 +1,30 @@
-// The deformer's figures of DESIGN §6, as ratios within one run:
+// The deformer's figures (docs/deformer.md, "Performance"), as ratios within one
+// run. Every frame benchmark runs once per kernel tier the CPU has (TIER is
+// scalar, avx2 or avx512), so a machine with AVX-512 shows the AVX2 figures too:
 //
-//   BM_FrameNoBulge/threads:N      one frame, 1M vertices, 4 influences, 64 joints, no bulge
-//   BM_FrameNoBulgeMixedJoints/... the same where no 16 neighbours share their joints
-//                                  (the kernels' general path; same bytes)
-//   BM_FrameBulge16/threads:N      the first mesh and pose with 16 bulged joints
-//   BM_FrameBound/threads:N        the no-bulge frame's bytes (positions, joint indices,
-//                                  weights in; positions out) moved with trivial arithmetic
-//   BM_FrameBoundMixedJoints/...   the mixed mesh's bytes (its order is cut into short runs,
-//                                  so they include each vertex's original index)
-//   BM_FrameBoundBulge16/threads:N the same plus the 16 bulge fields' bytes in
-//   BM_Bind/threads:N              binding 1M vertices, one bulged joint, freed pages kept
-//   BM_BindColdPages/threads:N     the same with fresh pages from the kernel every time
-//   BM_BindAllVertices/threads:N   the same when every vertex is under the bulge
+//   BM_FrameNoBulge/TIER/threads:N      one frame, 1M vertices, 4 influences, 64 joints,
+//                                       no bulge, positions only
+//   BM_FrameNoBulgeNormals/TIER/...     the same with normals
+//   BM_FrameNoBulgeMixedJoints/TIER/... the same where no 8 neighbours share their joints
+//                                       (the kernels' general path; same bytes)
+//   BM_FrameBulge16/TIER/...            the first mesh and pose with 16 bulged joints
+//   BM_FrameBound/TIER/...              the no-bulge frame's bytes (positions, joint
+//                                       indices, weights in; positions out) moved with
+//                                       trivial arithmetic, compiled for the same tier
+//   BM_FrameBoundNormals/TIER/...       the same plus the normals in and out
+//   BM_FrameBoundMixedJoints/TIER/...   the mixed mesh's bytes (its order is cut into
+//                                       short runs, so they include each vertex's original
+//                                       index)
+//   BM_FrameBoundBulge16/TIER/...       the bound plus the 16 bulge fields' bytes in
+//   BM_Bind/threads:N                   binding 1M vertices, one bulged joint, freed pages kept
+//   BM_BindColdPages/threads:N          the same with fresh pages from the kernel every time
+//   BM_BindAllVertices/threads:N        the same when every vertex is under the bulge
 //
-// Targets: NoBulge/1 >= 0.5 x Bound/1 in speed; Bulge16 <= 1.25 x NoBulge in
-// time; NoBulge/2 >= 0.65 x Bound/2 in speed; Bind < 50 ms. Frames are
-// positions only (normals off), matching the bound's bytes. Compare the Time
-// column (wall clock): the CPU column counts the main thread only, not the
-// pool's worker.
+// Targets, for every tier: NoBulge >= 0.8 x Bound in speed (0.7 with normals);
+// Bulge16 >= 0.75 x BoundBulge16 and <= 1.25 x NoBulge in time; two threads >=
+// 0.8 x the two-thread bound; MixedJoints >= 0.7 x its bound; Bind < 50 ms.
+// Compare the Time column (wall clock): the CPU column counts the main thread
+// only, not the pool's worker.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -174,6 +181,7 @@ struct FrameRig {
   Pose pose;
   std::vector<float> amounts;
   std::vector<float> positions;
+  std::vector<float> normals;
 };
 
 FrameRig& frameRig() {
@@ -196,17 +204,30 @@ FrameRig& frameRig() {
     r->pose = framePose();
     r->amounts.assign(r->bulged.fields.size(), 0.7f);
     r->positions.resize(3 * kVertices);
+    r->normals.resize(3 * kVertices);
     return r;
   }();
   return *rig;
 }
 
-// Positions, joint indices, weights in, positions out; the fields; and the
-// original index of each vertex of a scattered piece.
-std::int64_t frameBytes(const detail::FrameLayout& layout, bool fields) {
+// The kernel tiers this CPU can run, each measured in the same run so that a
+// machine with AVX-512 also shows the AVX2 figures (docs/deformer.md).
+struct Tier {
+  detail::Kernel kernel;
+  const char* name;
+};
+constexpr Tier kTiers[] = {{detail::Kernel::kScalar, "scalar"},
+                           {detail::Kernel::kAvx2, "avx2"},
+                           {detail::Kernel::kAvx512, "avx512"}};
+
+// Positions, joint indices, weights in, positions out; the fields; the
+// normals in and out; and the original index of each vertex of a scattered
+// piece.
+std::int64_t frameBytes(const detail::FrameLayout& layout, bool fields, bool normals) {
   const auto n = static_cast<std::int64_t>(layout.vertex_count);
   std::int64_t bytes = n * (3 * 4 + 4 * 2 + 4 * 4 + 3 * 4);
   if (fields) bytes += static_cast<std::int64_t>(layout.field_floats) * 4;
+  if (normals) bytes += n * (3 * 4 + 3 * 4);
   for (const detail::Piece& piece : layout.pieces) {
     if (piece.scattered) bytes += 4 * static_cast<std::int64_t>(piece.end - piece.begin);
   }
@@ -222,36 +243,44 @@ void reportBytes(benchmark::State& state, std::chrono::steady_clock::time_point 
                            static_cast<double>(state.iterations()) / wall.count() / 1e9;
 }
 
-void runFrame(benchmark::State& state, const BoundMesh& bound, std::span<const float> amounts) {
+void runFrame(benchmark::State& state, detail::Kernel kernel, const BoundMesh& bound,
+              std::span<const float> amounts, bool normals) {
   FrameRig& rig = frameRig();
   ThreadPool& threads = pool(state.range(0));
   FrameScratch scratch;
+  std::span<float> normals_out;
+  if (normals) normals_out = rig.normals;
   const auto start = std::chrono::steady_clock::now();
   for (auto _ : state) {
-    const bool ok = deformFrame(bound, rig.pose, amounts, rig.positions, {}, threads, scratch);
+    const bool ok = detail::deformFrameWith(kernel, bound, rig.pose, amounts, rig.positions,
+                                            normals_out, threads, scratch);
     benchmark::DoNotOptimize(ok);
     benchmark::ClobberMemory();
   }
-  reportBytes(state, start, frameBytes(detail::frameLayout(bound), !amounts.empty()));
+  reportBytes(state, start, frameBytes(detail::frameLayout(bound), !amounts.empty(), normals));
 }
 
-void BM_FrameNoBulge(benchmark::State& state) {
-  runFrame(state, frameRig().plain, {});
+void frameNoBulge(benchmark::State& state, detail::Kernel kernel) {
+  runFrame(state, kernel, frameRig().plain, {}, false);
 }
 
-// The same bytes as BM_FrameNoBulge (compare with BM_FrameBound), but no
-// sixteen neighbours share their joints.
-void BM_FrameNoBulgeMixedJoints(benchmark::State& state) {
-  runFrame(state, frameRig().mixed, {});
+// The same bytes as the no-bulge frame (compare with BoundMixedJoints), but
+// no sixteen neighbours share their joints.
+void frameNoBulgeMixedJoints(benchmark::State& state, detail::Kernel kernel) {
+  runFrame(state, kernel, frameRig().mixed, {}, false);
 }
 
-void BM_FrameBulge16(benchmark::State& state) {
+void frameNoBulgeNormals(benchmark::State& state, detail::Kernel kernel) {
+  runFrame(state, kernel, frameRig().plain, {}, true);
+}
+
+void frameBulge16(benchmark::State& state, detail::Kernel kernel) {
   FrameRig& rig = frameRig();
   if (rig.bulged.fields.size() != 16) {
     state.SkipWithError("the rig did not bind 16 bulged joints");
     return;
   }
-  runFrame(state, rig.bulged, rig.amounts);
+  runFrame(state, kernel, rig.bulged, rig.amounts, false);
   // Field bytes read per vertex (12 per full field, 8 per compact one).
   state.counters["field_bytes_per_vertex"] =
       4.0 * static_cast<double>(detail::frameLayout(rig.bulged).field_floats) / kVertices;
@@ -260,10 +289,12 @@ void BM_FrameBulge16(benchmark::State& state) {
 // The bound: the same pieces, reading every byte the frame reads and writing
 // what it writes, with an add where the frame has its arithmetic. Joint
 // indices and weights are summed as integers so that the compiler vectorises
-// the loop without reassociating floats.
-__attribute__((target_clones("avx512f", "avx2", "default"))) void boundPieces(
-    const detail::FrameLayout& layout, const float* amounts, std::size_t first, std::size_t last,
-    float* out) {
+// the loop without reassociating floats. Compiled once per tier, so that each
+// tier is compared with a probe that uses the same instructions.
+template <bool kNormals>
+[[gnu::always_inline]] inline void boundPiecesBody(const detail::FrameLayout& layout,
+                                                   const float* amounts, std::size_t first,
+                                                   std::size_t last, float* out, float* nout) {
   for (std::size_t p = first; p < last; ++p) {
     const detail::Piece& piece = layout.pieces[p];
     const std::size_t begin = piece.begin;
@@ -278,7 +309,11 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void boundPieces(
     const float* positions = layout.positions + 3 * begin;
     // A scattered piece goes through a buffer and the order, as in the frame.
     alignas(64) float buffer[3 * detail::kMaxPieceLength];
+    alignas(64) float normal_buffer[3 * detail::kMaxPieceLength];
     float* o = piece.scattered ? buffer : out + 3 * std::size_t{piece.out_begin};
+    float* no = kNormals
+                    ? (piece.scattered ? normal_buffer : nout + 3 * std::size_t{piece.out_begin})
+                    : nullptr;
     const detail::FieldRef* refs = layout.field_refs.data() + piece.refs_begin;
     // One pass over the piece, as the frame makes, for the usual one field.
     // A compact field (2 floats a vertex) is summed like the weights.
@@ -315,42 +350,89 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void boundPieces(
         for (std::size_t i = 0; i < 3 * count; ++i) o[i] += a * field[i];
       }
     }
+    if constexpr (kNormals) {
+      const float* normals = layout.normals + 3 * begin;
+      for (std::size_t i = 0; i < 3 * count; ++i) no[i] = normals[i] + bias;
+    }
     if (piece.scattered) {
       for (std::size_t i = 0; i < count; ++i) {
         std::memcpy(out + 3 * std::size_t{layout.order[begin + i]}, buffer + 3 * i,
                     3 * sizeof(float));
+        if constexpr (kNormals) {
+          std::memcpy(nout + 3 * std::size_t{layout.order[begin + i]}, normal_buffer + 3 * i,
+                      3 * sizeof(float));
+        }
       }
     }
   }
 }
 
-void runBound(benchmark::State& state, const BoundMesh& bound, std::span<const float> amounts) {
+using BoundFn = void (*)(const detail::FrameLayout&, const float*, std::size_t, std::size_t, float*,
+                         float*);
+
+template <bool kNormals>
+void boundScalar(const detail::FrameLayout& layout, const float* amounts, std::size_t first,
+                 std::size_t last, float* out, float* nout) {
+  boundPiecesBody<kNormals>(layout, amounts, first, last, out, nout);
+}
+template <bool kNormals>
+__attribute__((target("avx2,fma"))) void boundAvx2(const detail::FrameLayout& layout,
+                                                   const float* amounts, std::size_t first,
+                                                   std::size_t last, float* out, float* nout) {
+  boundPiecesBody<kNormals>(layout, amounts, first, last, out, nout);
+}
+template <bool kNormals>
+__attribute__((target("avx512f,avx512bw,avx2,fma"))) void boundAvx512(
+    const detail::FrameLayout& layout, const float* amounts, std::size_t first, std::size_t last,
+    float* out, float* nout) {
+  boundPiecesBody<kNormals>(layout, amounts, first, last, out, nout);
+}
+
+BoundFn boundFor(detail::Kernel kernel, bool normals) {
+  switch (kernel) {
+    case detail::Kernel::kAvx512:
+      return normals ? boundAvx512<true> : boundAvx512<false>;
+    case detail::Kernel::kAvx2:
+      return normals ? boundAvx2<true> : boundAvx2<false>;
+    default:
+      return normals ? boundScalar<true> : boundScalar<false>;
+  }
+}
+
+void runBound(benchmark::State& state, detail::Kernel kernel, const BoundMesh& bound,
+              std::span<const float> amounts, bool normals) {
   FrameRig& rig = frameRig();
   ThreadPool& threads = pool(state.range(0));
   const detail::FrameLayout layout = detail::frameLayout(bound);
   const std::size_t grain = std::max<std::size_t>(1, layout.pieces.size() * 16384 / kVertices);
   float* out = rig.positions.data();
+  float* nout = normals ? rig.normals.data() : nullptr;
+  const BoundFn probe = boundFor(kernel, normals);
   const auto start = std::chrono::steady_clock::now();
   for (auto _ : state) {
     threads.parallelFor(layout.pieces.size(), grain, [&](std::size_t first, std::size_t last) {
-      boundPieces(layout, amounts.data(), first, last, out);
+      probe(layout, amounts.data(), first, last, out, nout);
     });
     benchmark::ClobberMemory();
   }
-  reportBytes(state, start, frameBytes(layout, !amounts.empty()));
+  reportBytes(state, start, frameBytes(layout, !amounts.empty(), normals));
 }
 
-void BM_FrameBound(benchmark::State& state) {
-  runBound(state, frameRig().plain, {});
+void frameBound(benchmark::State& state, detail::Kernel kernel) {
+  runBound(state, kernel, frameRig().plain, {}, false);
 }
 
-void BM_FrameBoundMixedJoints(benchmark::State& state) {
-  runBound(state, frameRig().mixed, {});
+void frameBoundMixedJoints(benchmark::State& state, detail::Kernel kernel) {
+  runBound(state, kernel, frameRig().mixed, {}, false);
 }
 
-void BM_FrameBoundBulge16(benchmark::State& state) {
+void frameBoundNormals(benchmark::State& state, detail::Kernel kernel) {
+  runBound(state, kernel, frameRig().plain, {}, true);
+}
+
+void frameBoundBulge16(benchmark::State& state, detail::Kernel kernel) {
   FrameRig& rig = frameRig();
-  runBound(state, rig.bulged, rig.amounts);
+  runBound(state, kernel, rig.bulged, rig.amounts, false);
 }
 
 // Binding the frame's mesh (1M vertices, 64 joints, 2M triangles) with one
@@ -431,14 +513,31 @@ void threadArgs(benchmark::internal::Benchmark* b) {
   b->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 }
 
-BENCHMARK(BM_FrameBound)->Apply(threadArgs);
-BENCHMARK(BM_FrameBoundMixedJoints)->Apply(threadArgs);
-BENCHMARK(BM_FrameNoBulge)->Apply(threadArgs);
-BENCHMARK(BM_FrameNoBulgeMixedJoints)->Apply(threadArgs);
-BENCHMARK(BM_FrameBoundBulge16)->Apply(threadArgs);
-BENCHMARK(BM_FrameBulge16)->Apply(threadArgs);
 BENCHMARK(BM_Bind)->Apply(threadArgs);
 BENCHMARK(BM_BindColdPages)->Apply(threadArgs);
 BENCHMARK(BM_BindAllVertices)->Apply(threadArgs);
+
+// Every frame benchmark once per tier, named BM_Frame<What>/<tier>/threads:N.
+[[maybe_unused]] const bool kFramesRegistered = [] {
+  using Fn = void (*)(benchmark::State&, detail::Kernel);
+  const std::pair<const char*, Fn> frames[] = {
+      {"BM_FrameBound", frameBound},
+      {"BM_FrameNoBulge", frameNoBulge},
+      {"BM_FrameBoundNormals", frameBoundNormals},
+      {"BM_FrameNoBulgeNormals", frameNoBulgeNormals},
+      {"BM_FrameBoundMixedJoints", frameBoundMixedJoints},
+      {"BM_FrameNoBulgeMixedJoints", frameNoBulgeMixedJoints},
+      {"BM_FrameBoundBulge16", frameBoundBulge16},
+      {"BM_FrameBulge16", frameBulge16},
+  };
+  for (const Tier& tier : kTiers) {
+    if (!detail::kernelAvailable(tier.kernel)) continue;
+    for (const auto& [name, fn] : frames) {
+      benchmark::RegisterBenchmark((std::string(name) + "/" + tier.name).c_str(), fn, tier.kernel)
+          ->Apply(threadArgs);
+    }
+  }
+  return true;
+}();
 
 }  // namespace

@@ -765,6 +765,15 @@ TEST(Deformer, KernelsMatchTheScalarReference) {
           }
           EXPECT_LT(worst, kTolerance);
           EXPECT_LT(worst_normal, kTolerance);
+          // The kernels renormalise with a reciprocal square root estimate
+          // and one Newton step: unit length to within 1e-6
+          // (docs/deformer.md).
+          double worst_unit = 0;
+          for (std::size_t v = 0; normals && v < rig.mesh.vertexCount(); ++v) {
+            if (!conditioned[v]) continue;
+            worst_unit = std::max(worst_unit, std::abs(length(vertex(frame.normals, v)) - 1.0));
+          }
+          EXPECT_LT(worst_unit, 1e-6);
         }
       }
     }
