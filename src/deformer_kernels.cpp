@@ -1,6 +1,6 @@
 // The per-frame skinning kernels: one portable, one for AVX2 + FMA, one for
-// AVX-512, all built into every binary and picked at run time (DESIGN.md §6),
-// so the build needs no -march flag.
+// AVX-512, all built into every binary and picked at run time
+// (docs/deformer.md, "Kernels"), so the build needs no -march flag.
 //
 // Every kernel computes, per vertex v of a piece (internal order),
 //   M   = Σ_s w_s · palette[joint_s]
@@ -263,15 +263,19 @@ struct ExpandedMatrices {
   }
 };
 
-BULGEKIT_AVX2 inline const ExpandedMatrices<8>& expand8(ExpandedMatrices<8>& table,
-                                                        const float* palette,
-                                                        const std::uint16_t* joints) {
+// Fills `table` for a group whose first vertex has `joints`, unless it holds
+// them already. Inlined into each kernel, whose target the lane loop is
+// vectorised for (a broadcast and a store per element).
+template <int kLanes>
+[[gnu::always_inline]] inline const ExpandedMatrices<kLanes>& expandMatrices(
+    ExpandedMatrices<kLanes>& table, const float* palette, const std::uint16_t* joints) {
   if (table.reuse(joints)) return table;
   for (int s = 0; s < 4; ++s) {
     const float* m = palette + 16 * std::size_t{joints[s]};
     for (int c = 0; c < 4; ++c) {
       for (int r = 0; r < 3; ++r) {
-        _mm256_store_ps(table.element[12 * s + 3 * c + r], _mm256_broadcast_ss(m + 4 * c + r));
+        float* lanes = table.element[12 * s + 3 * c + r];
+        for (int lane = 0; lane < kLanes; ++lane) lanes[lane] = m[4 * c + r];
       }
     }
   }
@@ -417,7 +421,7 @@ BULGEKIT_AVX2 void avx2Pieces(const FrameLayout& layout, const float* palette, c
     for (std::size_t k = 0; k < count;) {
       const std::size_t group_end = std::min(count, k + 8);
       if (kInfluences == 4 && group_end == k + 8 && sameJoints8(joints + k * kInfluences)) {
-        soaGroup8<kNormals>(expand8(matrices, palette, joints + k * kInfluences),
+        soaGroup8<kNormals>(expandMatrices(matrices, palette, joints + k * kInfluences),
                             weights + k * kInfluences, positions + 3 * k, normals + 3 * k, refs,
                             piece.refs_count, amounts, k, out + 3 * k,
                             kNormals ? nout + 3 * k : nullptr);
@@ -734,21 +738,6 @@ BULGEKIT_AVX512 inline Soa3 loadPositionsSoa(const SoaConstants& c, const float*
   return p;
 }
 
-BULGEKIT_AVX512 inline const ExpandedMatrices<16>& expand16(ExpandedMatrices<16>& table,
-                                                            const float* palette,
-                                                            const std::uint16_t* joints) {
-  if (table.reuse(joints)) return table;
-  for (int s = 0; s < 4; ++s) {
-    const float* m = palette + 16 * std::size_t{joints[s]};
-    for (int c = 0; c < 4; ++c) {
-      for (int r = 0; r < 3; ++r) {
-        _mm512_store_ps(table.element[12 * s + 3 * c + r], _mm512_set1_ps(m[4 * c + r]));
-      }
-    }
-  }
-  return table;
-}
-
 template <bool kNormals>
 BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const ExpandedMatrices<16>& matrices,
                                        const float* weights, const float* positions,
@@ -843,7 +832,7 @@ BULGEKIT_AVX512 void avx512Pieces(const FrameLayout& layout, const float* palett
     std::size_t k = 0;
     while (k + 16 <= count) {
       if (kInfluences == 4 && sameJoints16(joints + k * kInfluences)) {
-        soaGroup16<kNormals>(soa, expand16(matrices, palette, joints + k * kInfluences),
+        soaGroup16<kNormals>(soa, expandMatrices(matrices, palette, joints + k * kInfluences),
                              weights + k * kInfluences, positions + 3 * k, normals + 3 * k, refs,
                              piece.refs_count, amounts, k, out + 3 * k,
                              kNormals ? nout + 3 * k : nullptr);
