@@ -18,6 +18,7 @@ option(BULGEKIT_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(BULGEKIT_BENCH "Build the benchmarks" ON)
 option(BULGEKIT_TESTS "Build the tests" ON)
 option(BULGEKIT_FUZZ "Build the libFuzzer targets (clang only)" OFF)
+option(BULGEKIT_PYTHON "Build the Python module (pybind11; docs/python.md)" ON)
 
 add_compile_options(-Wall -Wextra)
 if(BULGEKIT_SANITIZE)
@@ -89,6 +90,14 @@ target_link_libraries(bulgekit
 file(GLOB BULGE_TOOL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/bulge/*.cpp)
 add_executable(bulge ${BULGE_TOOL_SOURCES})
 target_link_libraries(bulge PRIVATE bulgekit::bulgekit CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+
+# The Python module links the static library into a shared object. It is left
+# out of the sanitizer and fuzzing builds: an instrumented extension needs the
+# sanitizer runtime preloaded into the interpreter.
+if(BULGEKIT_PYTHON AND NOT BULGEKIT_SANITIZE AND NOT BULGEKIT_FUZZ)
+  set_target_properties(bulgekit PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  add_subdirectory(python)
+endif()
 
 if(BULGEKIT_TESTS)
   enable_testing()

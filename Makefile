@@ -10,7 +10,7 @@ FUZZ_TIME   ?= 60
 ASAN_FLAGS  ?= -O1 -g1
 CTEST_FLAGS ?= --output-on-failure -j $(JOBS)
 
-.PHONY: all setup configure build asan test test-release test-asan demo bench fuzz format format-check clean
+.PHONY: all setup configure build python asan test test-release test-asan demo bench fuzz format format-check clean
 
 all: build
 
@@ -22,6 +22,10 @@ configure: setup
 
 build: configure
 	@cmake --build $(BUILD) -j $(JOBS)
+
+# The Python module alone, into $(BUILD)/python/ (docs/python.md).
+python: configure
+	@cmake --build $(BUILD) -j $(JOBS) --target python
 
 asan: setup
 	@CC=clang CXX=clang++ cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=$(ASAN_FLAGS)" -DBULGEKIT_SANITIZE=ON -DBULGEKIT_BENCH=OFF >/dev/null

@@ -16,6 +16,7 @@ packages=(
   chromium
   nodejs npm
   util-linux tmux
+  python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest
 )
 
 missing=()

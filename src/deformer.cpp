@@ -282,7 +282,7 @@ BULGEKIT_INDEX_CLONES Stretch indexBounds(const std::uint32_t* indices, std::siz
 
 // Checks the mesh's sizes and indices; `stretches` gets the bounds of every
 // stretch of triangles, found in the pass that checks the indices anyway.
-std::optional<std::string> checkMesh(const Skeleton& skeleton, const SkinnedMesh& mesh,
+std::optional<std::string> checkMesh(const Skeleton& skeleton, const SkinnedMeshView& mesh,
                                      ThreadPool* pool, std::vector<Stretch>& stretches) {
   if (mesh.positions.size() % 3 != 0) return "the mesh's positions are not 3 floats per vertex";
   const std::size_t n = mesh.vertexCount();
@@ -324,7 +324,7 @@ std::optional<std::string> checkMesh(const Skeleton& skeleton, const SkinnedMesh
 
 // The fault for the first slot with a non-zero weight on a joint the
 // skeleton lacks; only called once scanVertices has seen that there is one.
-std::string strayJoint(const Skeleton& skeleton, const SkinnedMesh& mesh) {
+std::string strayJoint(const Skeleton& skeleton, const SkinnedMeshView& mesh) {
   const std::size_t joints = skeleton.joints.size();
   for (std::size_t s = 0; s < mesh.joints.size(); ++s) {
     if (mesh.joints[s] >= joints && mesh.weights[s] != 0) {
@@ -482,7 +482,7 @@ void store3(float* at, const Vec3& v) {
 
 // Calls fn(a, b, c) for every triangle, by original vertex index.
 template <class F>
-void forTriangles(const SkinnedMesh& mesh, std::size_t first, std::size_t last, F&& fn) {
+void forTriangles(const SkinnedMeshView& mesh, std::size_t first, std::size_t last, F&& fn) {
   if (mesh.indices.empty()) {
     for (std::size_t t = first; t < last; ++t) {
       const auto base = static_cast<std::uint32_t>(3 * t);
@@ -495,7 +495,7 @@ void forTriangles(const SkinnedMesh& mesh, std::size_t first, std::size_t last, 
   }
 }
 
-std::size_t triangleCount(const SkinnedMesh& mesh) {
+std::size_t triangleCount(const SkinnedMeshView& mesh) {
   return mesh.indices.empty() ? mesh.vertexCount() / 3 : mesh.indices.size() / 3;
 }
 
@@ -504,7 +504,7 @@ std::size_t triangleCount(const SkinnedMesh& mesh) {
 // and each scans every triangle: fn writes only to corners it owns (see
 // addOwned), so no two threads write one vertex and no locks are needed.
 template <class Fn>
-void forTrianglesByOwner(const SkinnedMesh& mesh, ThreadPool* pool, Fn&& fn) {
+void forTrianglesByOwner(const SkinnedMeshView& mesh, ThreadPool* pool, Fn&& fn) {
   const std::size_t n = mesh.vertexCount();
   const std::size_t triangles = triangleCount(mesh);
   const std::size_t parts = pool != nullptr ? pool->threadCount() : 1;
@@ -532,7 +532,7 @@ void addOwned(float* sums, std::uint32_t low, std::uint32_t high,
 }
 
 // A triangle's corners, by original vertex index.
-std::array<std::uint32_t, 3> corners(const SkinnedMesh& mesh, std::size_t t) {
+std::array<std::uint32_t, 3> corners(const SkinnedMeshView& mesh, std::size_t t) {
   if (mesh.indices.empty()) {
     const auto base = static_cast<std::uint32_t>(3 * t);
     return {base, base + 1, base + 2};
@@ -565,7 +565,7 @@ std::vector<std::uint32_t> flaggedBlocks(const std::uint8_t* flags, std::size_t 
 // well-predicted branch per triangle. Threads take disjoint stretches and
 // the stretches' lists are joined in order, so the list is the same for any
 // thread count.
-std::vector<std::uint32_t> flaggedTriangles(const SkinnedMesh& mesh,
+std::vector<std::uint32_t> flaggedTriangles(const SkinnedMeshView& mesh,
                                             const std::vector<Stretch>& stretches,
                                             const std::uint8_t* flags, std::uint8_t bits,
                                             ThreadPool* pool) {
@@ -600,7 +600,7 @@ std::vector<std::uint32_t> flaggedTriangles(const SkinnedMesh& mesh,
 // bulge covers some stretch of the mesh, and even splits of the whole mesh
 // would leave one thread most of the work.
 template <class Fn>
-void forListedByOwner(const SkinnedMesh& mesh, const std::vector<std::uint32_t>& list,
+void forListedByOwner(const SkinnedMeshView& mesh, const std::vector<std::uint32_t>& list,
                       ThreadPool* pool, Fn&& fn) {
   const auto n = static_cast<std::uint32_t>(mesh.vertexCount());
   // Short lists are not worth waking a thread for.
@@ -786,9 +786,9 @@ struct VertexScan {
 // pointer for every vertex. Returns whether a slot weighs on a joint the
 // skeleton lacks.
 template <std::size_t kInfluences>
-bool scanChunk(const SkinnedMesh& mesh, std::size_t first, std::size_t last, std::size_t influences,
-               std::size_t joint_count, const std::uint8_t* is_bulged, VertexScan& scan,
-               std::uint32_t* counts) {
+bool scanChunk(const SkinnedMeshView& mesh, std::size_t first, std::size_t last,
+               std::size_t influences, std::size_t joint_count, const std::uint8_t* is_bulged,
+               VertexScan& scan, std::uint32_t* counts) {
   const std::size_t slots = kInfluences != 0 ? kInfluences : influences;
   const float* weights = mesh.weights.data();
   const std::uint16_t* joints = mesh.joints.data();
@@ -817,7 +817,7 @@ bool scanChunk(const SkinnedMesh& mesh, std::size_t first, std::size_t last, std
   return stray;
 }
 
-VertexScan scanVertices(const SkinnedMesh& mesh, std::size_t joint_count,
+VertexScan scanVertices(const SkinnedMeshView& mesh, std::size_t joint_count,
                         const std::vector<std::uint8_t>& is_bulged, ThreadPool* pool) {
   const std::size_t n = mesh.vertexCount();
   const auto influences = static_cast<std::size_t>(mesh.influences);
@@ -847,9 +847,9 @@ VertexScan scanVertices(const SkinnedMesh& mesh, std::size_t joint_count,
 // internal index per joint; kInfluences and the local pointers as in
 // scanChunk (memcpy counts as a byte store).
 template <std::size_t kInfluences, class RestNormal>
-void sortChunk(const SkinnedMesh& mesh, std::size_t first, std::size_t last, std::size_t influences,
-               std::size_t joint_count, const VertexScan& scan, const RestNormal& restNormal,
-               std::uint32_t* slot, BoundData& data) {
+void sortChunk(const SkinnedMeshView& mesh, std::size_t first, std::size_t last,
+               std::size_t influences, std::size_t joint_count, const VertexScan& scan,
+               const RestNormal& restNormal, std::uint32_t* slot, BoundData& data) {
   const std::size_t slots = kInfluences != 0 ? kInfluences : influences;
   const float* positions = mesh.positions.data();
   const float* normals = mesh.normals.empty() ? nullptr : mesh.normals.data();
@@ -889,7 +889,7 @@ void sortChunk(const SkinnedMesh& mesh, std::size_t first, std::size_t last, std
 // vertices where the previous chunks' end, so the order is the same stable
 // one for any thread count, and threads sort chunks of their own.
 template <class RestNormal>
-void sortVertices(const SkinnedMesh& mesh, const VertexScan& scan, std::size_t joint_count,
+void sortVertices(const SkinnedMeshView& mesh, const VertexScan& scan, std::size_t joint_count,
                   const RestNormal& restNormal, ThreadPool* pool, BoundData& data) {
   const std::size_t n = mesh.vertexCount();
   const auto influences = static_cast<std::size_t>(mesh.influences);
@@ -1019,7 +1019,7 @@ void buildPieces(BoundData& data) {
 // can come out as −0), so the bits are those of a cleared array.
 void storeField(const Buffer<std::uint32_t>& order, std::vector<FieldRange> ranges,
                 const float* positions, const float* normals, const std::uint8_t* state,
-                const SkinnedMesh& mesh, const BulgeField& field, ThreadPool* pool,
+                const SkinnedMeshView& mesh, const BulgeField& field, ThreadPool* pool,
                 FieldStore& store) {
   std::size_t vertices = 0;
   for (const FieldRange& range : ranges) vertices += range.end - range.begin;
@@ -1099,8 +1099,8 @@ float* FrameScratch::palette(std::size_t joints) {
   return storage_.data() + skip;
 }
 
-BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh, const Catalogue& catalogue,
-                    const BindOptions& options) {
+BindResult bindMesh(const Skeleton& skeleton, const SkinnedMeshView& mesh,
+                    const Catalogue& catalogue, const BindOptions& options) {
   BindResult result;
   std::vector<Stretch> stretches;
   if (std::optional<std::string> fault = checkMesh(skeleton, mesh, options.pool, stretches)) {

@@ -104,7 +104,9 @@ struct BindResult {
 };
 
 // Binds `mesh` to `skeleton`, evaluating the bulge of every joint that has
-// bulge attributes with the definitions of `catalogue`.
+// bulge attributes with the definitions of `catalogue`. The mesh is read in
+// place (a SkinnedMesh, or a SkinnedMeshView of arrays owned elsewhere); the
+// BoundMesh copies what it needs and keeps no reference to it.
 //
 // A joint whose bulge cannot be bound is an error diagnostic naming the joint
 // (and the code where it matters), and the joint is left out of `fields`; the
@@ -116,7 +118,7 @@ struct BindResult {
 // index out of range, a non-zero weight on a joint the skeleton lacks) is an
 // error and gives an invalid BoundMesh. The mesh's normals are the base the normal deltas are
 // added to; when it has none, area-weighted vertex normals are computed.
-[[nodiscard]] BindResult bindMesh(const Skeleton& skeleton, const SkinnedMesh& mesh,
+[[nodiscard]] BindResult bindMesh(const Skeleton& skeleton, const SkinnedMeshView& mesh,
                                   const Catalogue& catalogue, const BindOptions& options = {});
 
 // The bend of one bulged joint and the amount it gives.

@@ -9,6 +9,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,28 @@ struct SkinnedMesh {
   std::vector<std::uint16_t> joints;   // `influences` per vertex, indices into Skeleton::joints
   std::vector<float> weights;          // `influences` per vertex, summing to 1
 
+  [[nodiscard]] std::size_t vertexCount() const { return positions.size() / 3; }
+};
+
+// The same mesh as views of arrays someone else owns (a numpy array, a
+// mapped file, an engine's buffers), so that binding reads them in place. A
+// SkinnedMesh converts to it implicitly; the arrays must outlive the call.
+struct SkinnedMeshView {
+  std::span<const float> positions;
+  std::span<const float> normals;
+  std::span<const std::uint32_t> indices;
+  int influences = 4;
+  std::span<const std::uint16_t> joints;
+  std::span<const float> weights;
+
+  SkinnedMeshView() = default;
+  SkinnedMeshView(const SkinnedMesh& mesh)  // NOLINT(google-explicit-constructor): a view of it
+      : positions(mesh.positions),
+        normals(mesh.normals),
+        indices(mesh.indices),
+        influences(mesh.influences),
+        joints(mesh.joints),
+        weights(mesh.weights) {}
   [[nodiscard]] std::size_t vertexCount() const { return positions.size() / 3; }
 };
 
