@@ -35,17 +35,6 @@ bool nearlyEqual(const Mat4& a, const Mat4& b, double tolerance) {
   return true;
 }
 
-int addAccessor(SceneDocument::Impl& impl, const void* data, std::size_t bytes, int component_type,
-                int type, std::size_t count, int target) {
-  tinygltf::Accessor accessor;
-  accessor.bufferView = appendBufferView(impl, data, bytes, target);
-  accessor.componentType = component_type;
-  accessor.type = type;
-  accessor.count = count;
-  impl.model.accessors.push_back(std::move(accessor));
-  return static_cast<int>(impl.model.accessors.size() - 1);
-}
-
 struct MeshInstance {
   int node = -1;  // the glTF node that shows it
   unsigned mesh = 0;

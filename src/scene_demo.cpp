@@ -44,17 +44,6 @@ double radiusSlope(double x) {
          (std::min(x + h, kHandX) - std::max(x - h, 0.0));
 }
 
-int addAccessor(SceneDocument::Impl& impl, const void* data, std::size_t bytes, int component_type,
-                int type, std::size_t count, int target) {
-  tinygltf::Accessor accessor;
-  accessor.bufferView = appendBufferView(impl, data, bytes, target);
-  accessor.componentType = component_type;
-  accessor.type = type;
-  accessor.count = count;
-  impl.model.accessors.push_back(std::move(accessor));
-  return static_cast<int>(impl.model.accessors.size() - 1);
-}
-
 tinygltf::Node joint(const char* name, double x, std::vector<int> children) {
   tinygltf::Node node;
   node.name = name;

@@ -111,6 +111,11 @@ void setObjectExtras(SceneDocument::Impl& impl, const char* kind, int index, con
 // Adds a float accessor over new data (min/max set when `with_bounds`).
 [[nodiscard]] int addFloatAccessor(SceneDocument::Impl& impl, const std::vector<float>& values,
                                    int type, bool with_bounds, int target);
+// Adds an accessor of `count` elements over `bytes` new bytes of
+// `component_type` (TINYGLTF_COMPONENT_TYPE_*) and `type` (TINYGLTF_TYPE_*),
+// without bounds: for joint indices and triangle indices.
+[[nodiscard]] int addAccessor(SceneDocument::Impl& impl, const void* data, std::size_t bytes,
+                              int component_type, int type, std::size_t count, int target);
 
 // Reads nodes, skins, skinned primitives and animations into the caches.
 // Appends diagnostics; returns false on an error that makes the document

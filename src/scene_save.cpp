@@ -422,6 +422,17 @@ int addFloatAccessor(SceneDocument::Impl& impl, const std::vector<float>& values
   return static_cast<int>(impl.model.accessors.size() - 1);
 }
 
+int addAccessor(SceneDocument::Impl& impl, const void* data, std::size_t bytes, int component_type,
+                int type, std::size_t count, int target) {
+  tinygltf::Accessor accessor;
+  accessor.bufferView = appendBufferView(impl, data, bytes, target);
+  accessor.componentType = component_type;
+  accessor.type = type;
+  accessor.count = count;
+  impl.model.accessors.push_back(std::move(accessor));
+  return static_cast<int>(impl.model.accessors.size() - 1);
+}
+
 SceneBytes encodeScene(const SceneDocument& document, bool binary) {
   SceneBytes result;
   const auto& impl = SceneAccess::get(document);
