@@ -1,5 +1,6 @@
 #include "bulgekit/catalogue.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <set>
@@ -152,13 +153,35 @@ const Definition* findDefinition(const Catalogue& catalogue, std::string_view co
   return nullptr;
 }
 
-std::optional<std::int32_t> nextFreeCode(const Catalogue& catalogue) {
-  std::set<std::int32_t> used;
-  for (const Definition& definition : catalogue.definitions) used.insert(definition.code);
+std::vector<std::int32_t> usedCodes(const Catalogue& catalogue) {
+  std::vector<std::int32_t> codes;
+  codes.reserve(catalogue.definitions.size() + catalogue.skipped.size());
+  for (const Definition& definition : catalogue.definitions) codes.push_back(definition.code);
+  for (const SkippedText& skipped : catalogue.skipped) {
+    if (skipped.code) codes.push_back(*skipped.code);
+  }
+  std::sort(codes.begin(), codes.end());
+  codes.erase(std::unique(codes.begin(), codes.end()), codes.end());
+  return codes;
+}
+
+const SkippedText* findSkipped(const Catalogue& catalogue, std::int64_t code) {
+  for (const SkippedText& skipped : catalogue.skipped) {
+    if (skipped.code && *skipped.code == code) return &skipped;
+  }
+  return nullptr;
+}
+
+std::optional<std::int32_t> nextFreeCode(const Catalogue& catalogue,
+                                         std::span<const std::int32_t> reserved) {
+  std::set<std::int64_t> used(reserved.begin(), reserved.end());
+  for (std::int32_t code : usedCodes(catalogue)) used.insert(code);
+  // Negative reserved codes cannot be codes; they must not stop the count at 0.
+  used.erase(used.begin(), used.lower_bound(0));
   if (used.empty()) return 0;
-  if (*used.rbegin() < kMaxCode) return *used.rbegin() + 1;
+  if (*used.rbegin() < kMaxCode) return static_cast<std::int32_t>(*used.rbegin() + 1);
   std::int64_t candidate = 0;
-  for (std::int32_t code : used) {
+  for (std::int64_t code : used) {
     if (code != candidate) break;
     ++candidate;
   }

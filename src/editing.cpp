@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <set>
 #include <system_error>
 #include <utility>
 
@@ -35,6 +34,7 @@ EditReport notFound(std::int32_t code) {
 }
 
 // Codes are unique in a catalogue; naming the holder tells the user which one to pick instead.
+// A skipped definition holds its code too: once fixed, it would otherwise meet a second one.
 std::optional<std::string> codeInUse(const Catalogue& catalogue, std::int64_t code,
                                      std::optional<std::size_t> except) {
   for (std::size_t i = 0; i < catalogue.definitions.size(); ++i) {
@@ -44,6 +44,14 @@ std::optional<std::string> codeInUse(const Catalogue& catalogue, std::int64_t co
       return fmt::format("bulge code {} is already used by \"{}\"; codes are unique in a catalogue",
                          code, other.name);
     }
+  }
+  if (const SkippedText* skipped = findSkipped(catalogue, code)) {
+    const int line = skipped->source ? skipped->source->line : skipped->reason.line;
+    return fmt::format(
+        "bulge code {} is reserved by the definition{} at line {}, which could not be read ({}); "
+        "fix or remove it first",
+        code, skipped->reason.bulge ? fmt::format(" \"{}\"", *skipped->reason.bulge) : "", line,
+        skipped->reason.message);
   }
   return std::nullopt;
 }
@@ -167,23 +175,6 @@ std::optional<std::string> parseItem(std::string_view item, const std::string& w
 
 }  // namespace
 
-std::optional<std::int32_t> nextFreeCode(const Catalogue& catalogue,
-                                         std::span<const std::int32_t> reserved) {
-  std::set<std::int64_t> used(reserved.begin(), reserved.end());
-  for (const Definition& definition : catalogue.definitions) used.insert(definition.code);
-  // Negative reserved codes cannot be codes; they must not stop the count at 0.
-  used.erase(used.begin(), used.lower_bound(0));
-  if (used.empty()) return 0;
-  if (*used.rbegin() < kMaxCode) return static_cast<std::int32_t>(*used.rbegin() + 1);
-  std::int64_t candidate = 0;
-  for (std::int64_t code : used) {
-    if (code != candidate) break;
-    ++candidate;
-  }
-  if (candidate > kMaxCode) return std::nullopt;
-  return static_cast<std::int32_t>(candidate);
-}
-
 std::vector<Section> flatSections() {
   return {Section{0, {Keypoint{0, 0, 0}, Keypoint{1, 1, 0}}}};
 }
@@ -204,6 +195,12 @@ EditReport addDefinition(Catalogue& catalogue, std::string_view name,
   } else {
     definition.sections = flatSections();
   }
+  return appendDefinition(catalogue, std::move(definition), code, reserved);
+}
+
+EditReport appendDefinition(Catalogue& catalogue, Definition definition,
+                            std::optional<std::int64_t> code,
+                            std::span<const std::int32_t> reserved) {
   if (code) {
     if (auto why = checkCode(*code)) return failure(*why);
     if (auto why = codeInUse(catalogue, *code, std::nullopt)) return failure(*why);
@@ -221,6 +218,8 @@ EditReport insertDefinition(Catalogue& catalogue, std::size_t index, Definition 
   if (auto why = codeInUse(catalogue, definition.code, std::nullopt)) return failure(*why);
   std::vector<std::string> warnings = nameWarnings(catalogue, definition.name, std::nullopt);
   const std::int32_t code = definition.code;
+  // New to this file, whatever it was copied from: its span, if any, is another text's.
+  definition.source.reset();
   Catalogue edited = catalogue;
   edited.definitions.insert(edited.definitions.begin() + static_cast<std::ptrdiff_t>(index),
                             std::move(definition));
@@ -263,6 +262,8 @@ EditReport replaceDefinition(Catalogue& catalogue, std::int32_t code, Definition
   std::vector<std::string> warnings = nameWarnings(catalogue, definition.name, index);
   const std::int32_t new_code = definition.code;
   Catalogue edited = catalogue;
+  // It takes the place of the one it replaces, in the file too.
+  definition.source = edited.definitions[*index].source;
   edited.definitions[*index] = std::move(definition);
   return commit(catalogue, std::move(edited), new_code, std::move(warnings));
 }

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <utility>
 
 #if defined(__SSE2__)
@@ -214,8 +215,9 @@ class Reader {
   }
 
   ReadResult run() {
+    result_.catalogue.source = std::make_shared<const std::string>(text_);
     if (Token first = peek(); !first.atEnd() && !first.is(kBulgeKeyword)) {
-      skip(first.at.offset,
+      skip(first.at,
            Fault{first.at, "text before the first 'bulge:' belongs to no bulge definition"},
            std::nullopt, std::nullopt);
     }
@@ -295,7 +297,7 @@ class Reader {
 
   // Drops the definition that began at `start`: one error for its first fault,
   // then on to the next `bulge:`, keeping the text so a save can write it back.
-  void skip(std::size_t start, Fault fault, const std::optional<std::string>& name,
+  void skip(const Place& start, Fault fault, const std::optional<std::string>& name,
             std::optional<std::int32_t> code) {
     Diagnostic reason =
         diagnosticAt(fault.at, Severity::kError, std::move(fault.message), name, code);
@@ -303,11 +305,17 @@ class Reader {
     for (Token token = peek(); !token.atEnd() && !token.is(kBulgeKeyword); token = peek()) {
       consume(token);
     }
+    const SourceSpan span = spanFrom(start);
+    result_.catalogue.skipped.push_back(SkippedText{
+        result_.catalogue.definitions.size(), std::string(text_.substr(span.offset, span.size)),
+        std::move(reason), code, span});
+  }
+
+  // From `start` to the last byte before pos_ that is not a blank or a line break.
+  SourceSpan spanFrom(const Place& start) const {
     std::size_t end = pos_;
-    while (end > start && isSpace(text_[end - 1])) --end;
-    result_.catalogue.skipped.push_back(SkippedText{result_.catalogue.definitions.size(),
-                                                    std::string(text_.substr(start, end - start)),
-                                                    std::move(reason)});
+    while (end > start.offset && isSpace(text_[end - 1])) --end;
+    return SourceSpan{start.offset, end - start.offset, start.line};
   }
 
   // What to say when a token is none of the things that may stand where it is.
@@ -401,7 +409,7 @@ class Reader {
     std::optional<std::int32_t> code;
     auto fail = [&](Fault fault) {
       if (code) skipped_codes_.push_back(*code);
-      skip(start.at.offset, std::move(fault), name, code);
+      skip(start.at, std::move(fault), name, code);
     };
 
     const Token name_token = peek();
@@ -481,6 +489,7 @@ class Reader {
     definition.code = *code;
     definition.sections.assign(std::make_move_iterator(sections_.begin()),
                                std::make_move_iterator(sections_.end()));
+    definition.source = spanFrom(start.at);
     accept(std::move(definition), name_token.at, code_at);
   }
 

@@ -47,7 +47,11 @@ MergeResult mergeDefinitions(const Catalogue& target, const std::vector<const De
       entry.action = same->code == definition->code ? MergeAction::kKept : MergeAction::kMatched;
     } else {
       Definition added = *definition;
-      if (const Definition* holder = findDefinition(result.catalogue, definition->code)) {
+      const Definition* holder = findDefinition(result.catalogue, definition->code);
+      // A skipped definition's code is reserved: taking it would clash once it is fixed.
+      const SkippedText* skipped =
+          holder ? nullptr : findSkipped(result.catalogue, definition->code);
+      if (holder || skipped) {
         const std::optional<std::int32_t> code = nextFreeCode(result.catalogue, incoming_codes);
         if (!code) {
           result.error =
@@ -56,7 +60,9 @@ MergeResult mergeDefinitions(const Catalogue& target, const std::vector<const De
           return result;
         }
         entry.action = MergeAction::kRecoded;
-        entry.clash_with = holder->name;
+        entry.clash_with = holder                  ? holder->name
+                           : skipped->reason.bulge ? *skipped->reason.bulge
+                                                   : "a definition that could not be read";
         added.code = *code;
       } else {
         entry.action = MergeAction::kAdded;

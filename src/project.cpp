@@ -446,7 +446,7 @@ SaveResult saveAt(const CatalogueFile& file, const Target& target, const Catalog
         cause.error_number};
   };
 
-  const std::string text = writeCatalogue(catalogue);
+  const std::string text = writeEditedCatalogue(catalogue);
   const Temporary temporary = writeTemporary(target, text, mode, faults, budget);
   if (temporary.error) return failWith(SaveStatus::kFailed, unchanged(*temporary.error));
   if (faults.exit_after_temporary) ::_exit(kExitAfterTemporary);
@@ -734,7 +734,7 @@ EditResult editCatalogue(const CatalogueFile& file,
     return result;
   }
   // Rewriting identical bytes would only churn the .bak.
-  if (sameContent(contentState(writeCatalogue(edited)), result.load.state)) {
+  if (sameContent(contentState(writeEditedCatalogue(edited)), result.load.state)) {
     result.status = EditStatus::kUnchanged;
     result.catalogue = std::move(edited);
     return result;

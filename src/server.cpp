@@ -2,9 +2,10 @@
 // (bulgekit/server.h, docs/serve.md).
 //
 // Everything the page does is a call into the library: the catalogue is read
-// and saved through project.h (atomic, .bak, stale detection), edits are
-// checked with catalogue.h's rules, the profile curve comes from profile.h and
-// the preview from the deformer. This file only translates HTTP to those calls
+// through project.h, every change is an edit of editing.h inside one
+// editCatalogue() transaction (atomic, .bak, stale detection), as the CLI
+// makes it, the profile curve comes from profile.h and the preview from the
+// deformer. This file only translates HTTP to those calls
 // and guards the door: token, Host, Origin, body size.
 #include "bulgekit/server.h"
 
@@ -20,6 +21,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstring>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <random>
@@ -31,6 +33,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bulgekit/catalogue_json.h"
+#include "bulgekit/editing.h"
 #include "bulgekit/embedded.h"
 #include "bulgekit/format.h"
 #include "bulgekit/profile.h"
@@ -359,42 +362,68 @@ struct BulgeServer::State {
                        scenes.size() == 1 ? "" : "s", fmt::join(scenes, ", "));
   }
 
-  // Saves `edited` over the snapshot the client saw (`expected`), under
-  // catalogue_mutex: a stale client, or a file changed behind our back
-  // between the check and the write, gets 409 and nothing is written.
-  void requireFresh(const LoadedState& expected) {
-    const Snapshot& now = current();
-    if (!sameContent(now.state, expected)) {
-      throw HttpError{409,
-                      fmt::format("{} changed since this page loaded it (another tab, or an edit "
-                                  "on disk); reload and apply your edit again",
-                                  file.display_name),
-                      {{"stale", true}, {"version", versionToken(now.state)}}};
-    }
+  HttpError staleError(const LoadedState& now) const {
+    return HttpError{409,
+                     fmt::format("{} changed since this page loaded it (another tab, or an edit "
+                                 "on disk); reload and apply your edit again",
+                                 file.display_name),
+                     {{"stale", true}, {"version", versionToken(now)}}};
   }
 
-  LoadedState save(const Catalogue& edited, const LoadedState& expected) {
-    requireFresh(expected);
-    const Snapshot& now = current();
-    if (auto rule = checkCatalogue(edited)) throw HttpError{422, *rule, {{"rule", *rule}}};
-    SaveResult result = saveCatalogue(file, edited, now.state);
+  // What an edit did, for the reply.
+  struct Applied {
+    EditReport report;
+    LoadedState state;  // of the file afterwards
+    Catalogue catalogue;
+    bool unchanged = false;
+  };
+
+  // One edit, as the CLI makes it (docs/editing.md): `apply` is an edit of
+  // bulgekit/editing.h, run inside editCatalogue() (lock, atomic save,
+  // .bak). The page names the version it edited (`expected`): a file that
+  // changed since is refused with 409 before `apply` runs. `apply` may throw
+  // HttpError to refuse (404, 428); a refused edit answers 422 with its rule.
+  Applied applyEdit(const LoadedState& expected,
+                    const std::function<EditReport(Catalogue&)>& apply) {
+    std::lock_guard lock(catalogue_mutex);
+    Applied applied;
+    std::optional<HttpError> refusal;
+    const EditResult result = editCatalogue(file, [&](Catalogue& catalogue) {
+      const LoadedState now = catalogue.source ? contentState(*catalogue.source) : LoadedState{};
+      if (!sameContent(now, expected)) {
+        refusal = staleError(now);
+        return EditOutcome::refuse(refusal->message);
+      }
+      try {
+        applied.report = apply(catalogue);
+      } catch (HttpError& error) {
+        refusal = std::move(error);
+        return EditOutcome::refuse(refusal->message);
+      }
+      if (!applied.report.ok()) return EditOutcome::refuse(*applied.report.error);
+      return EditOutcome::save();
+    });
+    if (refusal) throw std::move(*refusal);
     switch (result.status) {
-      case SaveStatus::kSaved:
+      case EditStatus::kSaved:
+      case EditStatus::kUnchanged:
         break;
-      case SaveStatus::kStale:
-        snapshot.reset();
-        throw HttpError{409,
-                        result.error ? result.error->message : "the catalogue changed on disk",
-                        {{"stale", true}}};
-      case SaveStatus::kInvalid:
-        throw HttpError{422, result.error ? result.error->message : "invalid catalogue"};
-      case SaveStatus::kFailed:
-        throw HttpError{500, result.error ? result.error->message : "the save failed"};
+      case EditStatus::kRefused:
+      case EditStatus::kInvalid:
+        throw HttpError{422, result.message, {{"rule", result.message}}};
+      case EditStatus::kFailed:
+        throw HttpError{500, result.message};
     }
+    applied.unchanged = result.status == EditStatus::kUnchanged;
+    applied.state = result.state;
+    applied.catalogue = result.catalogue;
     // What a fresh read of the saved bytes gives, without logging it again.
-    ReadResult reread = readCatalogue(writeCatalogue(edited));
+    ReadResult reread =
+        readCatalogue(result.status == EditStatus::kSaved || !result.catalogue.source
+                          ? writeEditedCatalogue(result.catalogue)
+                          : *result.catalogue.source);
     snapshot = Snapshot{result.state, std::move(reread.catalogue), std::move(reread.diagnostics)};
-    return result.state;
+    return applied;
   }
 
   static std::size_t indexOf(const Catalogue& catalogue, std::int32_t code) {
@@ -451,32 +480,45 @@ struct BulgeServer::State {
               {"version", version}});
   }
 
+  static json warningsJson(const EditReport& report) {
+    json out = json::array();
+    for (const std::string& warning : report.warnings) out.push_back(warning);
+    return out;
+  }
+
+  // Codes that scenes still reference are not handed out (as `bulge add` does).
+  std::vector<std::int32_t> referencedCodes() const {
+    std::vector<std::int32_t> codes;
+    for (const SceneReference& r : scanReferences(project.wire()).references) {
+      codes.push_back(r.code);
+    }
+    return codes;
+  }
+
   void createBulge(const httplib::Request& req, httplib::Response& res) {
     json body = parseBody(req);
     const LoadedState expected = versionField(req, &body);
-    std::lock_guard lock(catalogue_mutex);
-    Catalogue edited = current().catalogue;
     if (!body.contains("definition") || !body["definition"].is_object()) {
       throw HttpError{400, "field 'definition' must be a definition object"};
     }
     json& value = body["definition"];
-    if (!value.contains("code") || value["code"].is_null()) {
-      std::optional<std::int32_t> next = nextFreeCode(edited);
-      if (!next) throw HttpError{422, "every bulge code is taken"};
-      value["code"] = *next;
-    }
+    const bool pick_code = !value.contains("code") || value["code"].is_null();
+    if (pick_code) value["code"] = 0;  // for the parse; the edit picks the code
     const Definition definition = definitionField(body);
     if (auto rule = checkDefinition(definition)) throw HttpError{422, *rule, {{"rule", *rule}}};
-    if (const Definition* other = findDefinition(edited, definition.code)) {
-      const std::string rule =
-          fmt::format("code {} is already used by \"{}\"", definition.code, other->name);
-      throw HttpError{422, rule, {{"rule", rule}}};
-    }
-    edited.definitions.push_back(definition);
-    const LoadedState saved = save(edited, expected);
-    sendJson(res, 201,
-             {{"definition", json::parse(definitionToJson(definition))},
-              {"version", versionToken(saved)}});
+    const std::vector<std::int32_t> reserved =
+        pick_code ? referencedCodes() : std::vector<std::int32_t>{};
+    const Applied applied = applyEdit(expected, [&](Catalogue& catalogue) {
+      return appendDefinition(
+          catalogue, definition,
+          pick_code ? std::nullopt : std::optional<std::int64_t>(definition.code), reserved);
+    });
+    sendJson(
+        res, 201,
+        {{"definition",
+          json::parse(definitionToJson(*findDefinition(applied.catalogue, applied.report.code)))},
+         {"version", versionToken(applied.state)},
+         {"warnings", warningsJson(applied.report)}});
   }
 
   void updateBulge(const httplib::Request& req, httplib::Response& res) {
@@ -495,31 +537,22 @@ struct BulgeServer::State {
     }
     if (auto rule = checkDefinition(definition)) throw HttpError{422, *rule, {{"rule", *rule}}};
     const bool confirmed = flagField(body, "confirm");
-    const ReferenceScan scan = scanReferences(project.wire());
-    const std::vector<SceneReference> references = referencesTo(scan, code);
-    std::lock_guard lock(catalogue_mutex);
-    Catalogue edited = current().catalogue;
-    const std::size_t index = indexOf(edited, code);
-    if (edited.definitions[index] == definition) {
-      sendJson(res, 200,
-               {{"definition", json::parse(definitionToJson(definition))},
-                {"version", versionToken(current().state)},
-                {"unchanged", true},
-                {"references", referencesJson(references)}});
-      return;
-    }
-    requireFresh(expected);
-    if (edited.definitions[index].sections != definition.sections) {
-      requireConfirm(references, confirmed,
-                     fmt::format("changing the shape of \"{}\" (code {})",
-                                 edited.definitions[index].name, code));
-    }
-    edited.definitions[index] = definition;
-    const LoadedState saved = save(edited, expected);
-    sendJson(res, 200,
-             {{"definition", json::parse(definitionToJson(definition))},
-              {"version", versionToken(saved)},
-              {"references", referencesJson(references)}});
+    const std::vector<SceneReference> references =
+        referencesTo(scanReferences(project.wire()), code);
+    const Applied applied = applyEdit(expected, [&](Catalogue& catalogue) {
+      const Definition& old = catalogue.definitions[indexOf(catalogue, code)];
+      if (old.sections != definition.sections) {
+        requireConfirm(references, confirmed,
+                       fmt::format("changing the shape of \"{}\" (code {})", old.name, code));
+      }
+      return replaceDefinition(catalogue, code, definition);
+    });
+    json reply = {{"definition", json::parse(definitionToJson(definition))},
+                  {"version", versionToken(applied.state)}};
+    if (applied.unchanged) reply["unchanged"] = true;
+    reply["references"] = referencesJson(references);
+    reply["warnings"] = warningsJson(applied.report);
+    sendJson(res, 200, reply);
   }
 
   void renameBulge(const httplib::Request& req, httplib::Response& res) {
@@ -530,15 +563,15 @@ struct BulgeServer::State {
       throw HttpError{400, "field 'name' must be a string"};
     }
     const std::string name = body["name"].get<std::string>();
-    if (auto rule = checkName(name)) throw HttpError{422, *rule, {{"rule", *rule}}};
-    std::lock_guard lock(catalogue_mutex);
-    Catalogue edited = current().catalogue;
-    const std::size_t index = indexOf(edited, code);
-    edited.definitions[index].name = name;
-    const LoadedState saved = save(edited, expected);
-    sendJson(res, 200,
-             {{"definition", json::parse(definitionToJson(edited.definitions[index]))},
-              {"version", versionToken(saved)}});
+    const Applied applied = applyEdit(expected, [&](Catalogue& catalogue) {
+      indexOf(catalogue, code);
+      return renameDefinition(catalogue, code, name);
+    });
+    sendJson(
+        res, 200,
+        {{"definition", json::parse(definitionToJson(*findDefinition(applied.catalogue, code)))},
+         {"version", versionToken(applied.state)},
+         {"warnings", warningsJson(applied.report)}});
   }
 
   void recodeBulge(const httplib::Request& req, httplib::Response& res) {
@@ -548,31 +581,21 @@ struct BulgeServer::State {
     const std::int32_t to = codeField(body, "code");
     const bool confirmed = flagField(body, "confirm");
     const bool update_scenes = flagField(body, "update_references", true);
-    const ReferenceScan scan = scanReferences(project.wire());
-    const std::vector<SceneReference> references = referencesTo(scan, code);
+    const std::vector<SceneReference> references =
+        referencesTo(scanReferences(project.wire()), code);
+    const Applied applied = applyEdit(expected, [&](Catalogue& catalogue) {
+      indexOf(catalogue, code);
+      EditReport report = recodeDefinition(catalogue, code, to);
+      if (report.ok() && to != code) {
+        requireConfirm(references, confirmed,
+                       update_scenes
+                           ? fmt::format("recoding {} to {}", code, to)
+                           : fmt::format("recoding {} to {} without the scenes", code, to));
+      }
+      return report;
+    });
     json changed = json::array();
     json errors = json::array();
-    LoadedState saved;
-    Definition definition;
-    {
-      std::lock_guard lock(catalogue_mutex);
-      Catalogue edited = current().catalogue;
-      const std::size_t index = indexOf(edited, code);
-      if (to != code) {
-        if (const Definition* other = findDefinition(edited, to)) {
-          const std::string rule =
-              fmt::format("code {} is already used by \"{}\"", to, other->name);
-          throw HttpError{422, rule, {{"rule", rule}}};
-        }
-      }
-      requireFresh(expected);
-      requireConfirm(references, confirmed,
-                     update_scenes ? fmt::format("recoding {} to {}", code, to)
-                                   : fmt::format("recoding {} to {} without the scenes", code, to));
-      edited.definitions[index].code = to;
-      definition = edited.definitions[index];
-      saved = to == code ? current().state : save(edited, expected);
-    }
     if (update_scenes && to != code && !references.empty()) {
       // The catalogue is saved first: a scene that fails to update still
       // names a code that its joints can be pointed back to with recode.
@@ -583,8 +606,8 @@ struct BulgeServer::State {
       previews.clear();
     }
     sendJson(res, 200,
-             {{"definition", json::parse(definitionToJson(definition))},
-              {"version", versionToken(saved)},
+             {{"definition", json::parse(definitionToJson(*findDefinition(applied.catalogue, to)))},
+              {"version", versionToken(applied.state)},
               {"scenes_updated", changed},
               {"scene_errors", errors}});
   }
@@ -595,19 +618,17 @@ struct BulgeServer::State {
     if (!req.body.empty()) body = parseBody(req);
     const LoadedState expected = versionField(req, body ? &*body : nullptr);
     const bool confirmed = (body && flagField(*body, "confirm")) || flagParam(req, "confirm");
-    const ReferenceScan scan = scanReferences(project.wire());
-    const std::vector<SceneReference> references = referencesTo(scan, code);
-    std::lock_guard lock(catalogue_mutex);
-    Catalogue edited = current().catalogue;
-    const std::size_t index = indexOf(edited, code);
-    requireFresh(expected);
-    requireConfirm(references, confirmed,
-                   fmt::format("deleting \"{}\" (code {})", edited.definitions[index].name, code));
-    edited.definitions.erase(edited.definitions.begin() + static_cast<std::ptrdiff_t>(index));
-    const LoadedState saved = save(edited, expected);
+    const std::vector<SceneReference> references =
+        referencesTo(scanReferences(project.wire()), code);
+    const Applied applied = applyEdit(expected, [&](Catalogue& catalogue) {
+      const Definition& old = catalogue.definitions[indexOf(catalogue, code)];
+      requireConfirm(references, confirmed,
+                     fmt::format("deleting \"{}\" (code {})", old.name, code));
+      return removeDefinition(catalogue, code);
+    });
     sendJson(res, 200,
              {{"deleted", code},
-              {"version", versionToken(saved)},
+              {"version", versionToken(applied.state)},
               {"dangling_references", referencesJson(references)}});
   }
 

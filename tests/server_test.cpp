@@ -23,12 +23,14 @@
 #include <nlohmann/json.hpp>
 
 #include "bulgekit/catalogue_json.h"
+#include "bulgekit/editing.h"
 #include "bulgekit/format.h"
 #include "bulgekit/profile.h"
 #include "bulgekit/project.h"
 #include "bulgekit/references.h"
 #include "bulgekit/scene.h"
 #include "bulgekit/server.h"
+#include "hand_made_catalogue.h"
 #include "preview_cylinder.h"
 #include "test_support.h"
 
@@ -629,6 +631,148 @@ TEST_F(ServerTest, RenamesAndRecodesWithTheScenes) {
   EXPECT_EQ(send("POST", "/api/bulges/7/recode", {{"version", version()}, {"code", 70}}).status,
             200);
   EXPECT_EQ(onDisk(70).name, "Thigh");
+}
+
+// ---------------------------------------------------------------------------
+// Edits through the library's one edit path (docs/editing.md): only the
+// edited definition's lines change, skipped codes are reserved, and the CLI
+// and the API make the same file.
+
+namespace hand_made = testing::hand_made;
+
+class HandMadeServerTest : public ServerTest {
+ protected:
+  void SetUp() override {
+    ServerTest::SetUp();
+    resetCatalogue();
+  }
+  void resetCatalogue() {
+    testing::writeText(root_ / "misc_data" / "bulge_types", hand_made::file());
+  }
+  // A definition as the browser's New sends it: no code.
+  static json newDefinition(const std::string& name) {
+    json definition = definitionJson(Definition{name, 0, flatSections()});
+    definition.erase("code");
+    return definition;
+  }
+  static std::string expected(const std::string& a, const std::string& b, const std::string& c) {
+    using namespace hand_made;
+    return a + kGapA + b + kGapB + kBroken + kGapBroken + c + kEnd;
+  }
+};
+
+TEST_F(HandMadeServerTest, EveryRouteRewritesOnlyTheDefinitionItEdits) {
+  using namespace hand_made;
+  // New, next to the skipped definition that holds 12: code 13, at the end.
+  const Reply created =
+      send("POST", "/api/bulges", {{"version", version()}, {"definition", newDefinition("D")}});
+  ASSERT_EQ(created.status, 201) << created.body;
+  EXPECT_EQ(created.js()["definition"]["code"], 13);
+  EXPECT_EQ(created.js()["warnings"], json::array());
+  EXPECT_EQ(catalogueText(), file() + kEnd + kFlatD + kEnd);
+
+  resetCatalogue();
+  Definition c = *findDefinition(readCatalogue(file()).catalogue, 3);
+  c.sections[1].keypoints[1].y = 0.5;
+  const Reply updated =
+      send("PUT", "/api/bulges/3", {{"version", version()}, {"definition", definitionJson(c)}});
+  ASSERT_EQ(updated.status, 200) << updated.body;
+  EXPECT_EQ(catalogueText(), expected(kA, kB,
+                                      "bulge: \"C\" code: 3\r\nangle: 0\r\n"
+                                      "0.000000 0.000000 0.000000\r\n1.000000 1.000000 0.000000\r\n"
+                                      "\r\nangle: 90\r\n"
+                                      "0.000000 0.000000 0.000000\r\n1.000000 1.000000 0.500000"));
+
+  resetCatalogue();
+  const Reply renamed =
+      send("POST", "/api/bulges/2/rename", {{"version", version()}, {"name", "A"}});
+  ASSERT_EQ(renamed.status, 200) << renamed.body;
+  // The warning of `bulge rename`.
+  EXPECT_EQ(renamed.js()["warnings"], json::array({"another bulge is also named \"A\" (code 1)"}));
+  EXPECT_EQ(catalogueText(), expected(kA,
+                                      "bulge: \"A\" code: 2\r\nangle: 0\r\n"
+                                      "0.000000 0.000000 0.000000\r\n1.000000 1.000000 0.250000",
+                                      kC));
+
+  resetCatalogue();
+  const Reply recoded =
+      send("POST", "/api/bulges/3/recode", {{"version", version()}, {"code", 30}});
+  ASSERT_EQ(recoded.status, 200) << recoded.body;
+  EXPECT_EQ(catalogueText(), expected(kA, kB,
+                                      "bulge: \"C\" code: 30\r\nangle: 0\r\n"
+                                      "0.000000 0.000000 0.000000\r\n1.000000 1.000000 0.000000\r\n"
+                                      "\r\nangle: 90\r\n"
+                                      "0.000000 0.000000 0.000000\r\n1.000000 1.000000 0.100000"));
+
+  // A, B, broken, C: deleting A writes B, broken, C, each as it was.
+  resetCatalogue();
+  const Reply deleted = send("DELETE", "/api/bulges/1", {{"version", version()}});
+  ASSERT_EQ(deleted.status, 200) << deleted.body;
+  EXPECT_EQ(catalogueText(), kB + kGapB + kBroken + kGapBroken + kC + kEnd);
+}
+
+TEST_F(HandMadeServerTest, ASkippedDefinitionsCodeIsNeverHandedOut) {
+  const std::string before = catalogueText();
+  const Reply recode = send("POST", "/api/bulges/3/recode", {{"version", version()}, {"code", 12}});
+  expectJsonError(recode, 422);
+  EXPECT_NE(recode.js()["error"].get<std::string>().find("\"Broken\" at line 13"),
+            std::string::npos)
+      << recode.body;
+  const Reply taken = send("POST", "/api/bulges",
+                           {{"version", version()},
+                            {"definition", definitionJson(Definition{"T", 12, flatSections()})}});
+  expectJsonError(taken, 422);
+  EXPECT_EQ(catalogueText(), before);
+  // A duplicate name is made, with the warning `bulge add` gives.
+  const Reply twin =
+      send("POST", "/api/bulges", {{"version", version()}, {"definition", newDefinition("B")}});
+  ASSERT_EQ(twin.status, 201) << twin.body;
+  EXPECT_EQ(twin.js()["definition"]["code"], 13);
+  EXPECT_EQ(twin.js()["warnings"], json::array({"another bulge is also named \"B\" (code 2)"}));
+}
+
+TEST_F(HandMadeServerTest, TheCliAndTheApiMakeTheSameFile) {
+  // The same project, edited by `bulge` in a copy of it.
+  const fs::path cli = root_.string() + "_cli";
+  fs::remove_all(cli);
+  fs::copy(root_, cli, fs::copy_options::recursive);
+  const std::string bulge = std::string(BULGE_EXECUTABLE) + " ";
+  const std::string project = " --project '" + cli.string() + "' --yes";
+  for (const std::string& command :
+       {std::string("add D"), std::string("rename 2 Bee"),
+        std::string("section 3 --angle 90 --keypoints '0 0 0; 1 1 .5'"),
+        std::string("keypoint 1 --angle 0 --set 1 '0.5 0.5 0.2'"), std::string("recode 1 21"),
+        std::string("rm 21")}) {
+    const testing::CommandResult run = testing::runCommand(bulge + command + project);
+    ASSERT_EQ(run.exit_code, 0) << command << ": " << run.err;
+  }
+
+  const auto ok = [](const Reply& reply) { EXPECT_LT(reply.status, 300) << reply.body; };
+  ok(send("POST", "/api/bulges", {{"version", version()}, {"definition", newDefinition("D")}}));
+  ok(send("POST", "/api/bulges/2/rename", {{"version", version()}, {"name", "Bee"}}));
+  Definition c = onDisk(3);
+  c.sections[1].keypoints = {{0, 0, 0}, {1, 1, 0.5}};
+  ok(send("PUT", "/api/bulges/3", {{"version", version()}, {"definition", definitionJson(c)}}));
+  Definition a = onDisk(1);
+  a.sections[0].keypoints[1] = {0.5, 0.5, 0.2};
+  ok(send("PUT", "/api/bulges/1", {{"version", version()}, {"definition", definitionJson(a)}}));
+  ok(send("POST", "/api/bulges/1/recode", {{"version", version()}, {"code", 21}}));
+  ok(send("DELETE", "/api/bulges/21", {{"version", version()}}));
+
+  const std::string by_cli = testing::readText(cli / "misc_data" / "bulge_types");
+  EXPECT_EQ(catalogueText(), by_cli);
+  // And both are the hand-made file with the edits, nothing else.
+  using namespace hand_made;
+  const std::string bee =
+      "bulge: \"Bee\" code: 2\r\nangle: 0\r\n"
+      "0.000000 0.000000 0.000000\r\n1.000000 1.000000 0.250000";
+  const std::string c_edited =
+      "bulge: \"C\" code: 3\r\nangle: 0\r\n"
+      "0.000000 0.000000 0.000000\r\n1.000000 1.000000 0.000000\r\n"
+      "\r\nangle: 90\r\n"
+      "0.000000 0.000000 0.000000\r\n1.000000 1.000000 0.500000";
+  EXPECT_EQ(by_cli, bee + kGapB + kBroken + kGapBroken + c_edited + kEnd + kEnd + kFlatD + kEnd);
+  fs::remove_all(cli);
 }
 
 TEST_F(ServerTest, DeletingAReferencedDefinitionNeedsConfirmation) {

@@ -45,7 +45,10 @@ function banner(text, kind = 'info', sticky = false) {
 }
 
 // A modal dialog; resolves to the input's value (or true) on OK, null on Cancel.
-function dialog({ title, message, items = [], input = null, ok = 'OK', danger = false, validate = null }) {
+// `warn(value)` names what is allowed but worth a word (a name already used),
+// shown as the value is typed; OK still goes ahead.
+function dialog({ title, message, items = [], input = null, ok = 'OK', danger = false, validate = null,
+  warn = null }) {
   const el = $('dialog');
   $('dialog-title').textContent = title;
   $('dialog-message').textContent = message || '';
@@ -60,12 +63,16 @@ function dialog({ title, message, items = [], input = null, ok = 'OK', danger = 
   field.classList.toggle('hidden', input === null);
   field.value = input === null ? '' : String(input);
   $('dialog-error').textContent = '';
+  const showWarning = () => { $('dialog-warning').textContent = (warn && input !== null && warn(field.value)) || ''; };
+  showWarning();
+  field.oninput = showWarning;
   const okButton = $('dialog-ok');
   okButton.textContent = ok;
   okButton.className = danger ? 'danger' : 'primary';
   return new Promise((resolve) => {
     const finish = (value) => {
       okButton.onclick = null;
+      field.oninput = null;
       $('dialog-cancel').onclick = null;
       el.oncancel = null;
       el.close();
@@ -228,9 +235,19 @@ async function refreshReferences() {
 
 const nameProblem = (name) => (name.trim() === '' ? 'A name needs at least one character.' : null);
 
+// The words of `bulge add` and `bulge rename` for a name another bulge has.
+const nameWarning = (exceptCode) => (name) => {
+  const others = (state.listing ? state.listing.bulges : []).filter((b) => b.name === name && b.code !== exceptCode);
+  return others.map((b) => `Another bulge is also named “${name}” (code ${b.code}).`).join(' ') || null;
+};
+
+// What the server warned about while making the edit (the same as the command line's).
+const warningsOf = (reply) => (reply && Array.isArray(reply.warnings) && reply.warnings.length
+  ? ` Warning: ${reply.warnings.join('; ')}.` : '');
+
 async function createDefinition() {
   const name = await dialog({ title: 'New definition', message: 'Name of the new bulge:', input: 'New Bulge',
-    ok: 'Create', validate: nameProblem });
+    ok: 'Create', validate: nameProblem, warn: nameWarning(null) });
   if (name === null) return;
   const definition = { name, sections: [{ angle: 0, keypoints: [[0, 0, 0], [0.5, 0.5, 0.05], [1, 1, 0]] }] };
   await createFrom(definition, 'Created');
@@ -241,7 +258,8 @@ async function createFrom(definition, verb) {
     const made = await api.create(definition, state.version);
     state.version = made.version;
     await loadListing();
-    banner(`${verb} “${made.definition.name}” with code ${made.definition.code}.`, 'ok');
+    const warned = warningsOf(made);
+    banner(`${verb} “${made.definition.name}” with code ${made.definition.code}.${warned}`, warned ? 'warn' : 'ok');
     await choose(made.definition.code, { keepDraft: false });
   } catch (e) {
     if (e.status === 409) return staleRefused();
@@ -252,7 +270,7 @@ async function createFrom(definition, verb) {
 async function duplicateDefinition() {
   if (!state.draft) return;
   const name = await dialog({ title: 'Duplicate definition', message: 'Name of the copy:',
-    input: `${state.draft.name} copy`, ok: 'Duplicate', validate: nameProblem });
+    input: `${state.draft.name} copy`, ok: 'Duplicate', validate: nameProblem, warn: nameWarning(null) });
   if (name === null) return;
   const copy = clone(state.draft);
   copy.name = name;
@@ -263,7 +281,7 @@ async function duplicateDefinition() {
 async function renameDefinition() {
   if (state.code === null) return;
   const name = await dialog({ title: 'Rename definition', message: `New name for code ${state.code}:`,
-    input: state.saved.name, ok: 'Rename', validate: nameProblem });
+    input: state.saved.name, ok: 'Rename', validate: nameProblem, warn: nameWarning(state.code) });
   if (name === null) return;
   try {
     const done = await api.rename(state.code, name, state.version);
@@ -271,7 +289,8 @@ async function renameDefinition() {
     state.draft.name = name;
     await loadListing();
     await choose(state.code, { keepDraft: true });
-    banner(`Renamed to “${name}”.`, 'ok');
+    const warned = warningsOf(done);
+    banner(`Renamed to “${name}”.${warned}`, warned ? 'warn' : 'ok');
   } catch (e) {
     if (e.status === 409) return staleRefused();
     reportError(e, 'Cannot rename');

@@ -8,7 +8,9 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -34,26 +36,57 @@ struct Section {
   bool operator==(const Section&) const = default;
 };
 
+// Where a definition or a skipped text stood in the text it was read from:
+// bytes [offset, offset + size) of Catalogue::source, from its first byte to
+// its last one that is not a blank or a line break. docs/format.md says how
+// saves use it to keep the bytes of what an edit did not change.
+struct SourceSpan {
+  std::size_t offset = 0;
+  std::size_t size = 0;
+  int line = 1;  // the line it starts on, from 1
+  bool operator==(const SourceSpan&) const = default;
+};
+
 struct Definition {
   std::string name;
   std::int32_t code = 0;
   std::vector<Section> sections;
-  bool operator==(const Definition&) const = default;
+  // Where the reader found it, when it was read. Not part of its value: two
+  // definitions are equal when their names, codes and sections are.
+  std::optional<SourceSpan> source = std::nullopt;
+  bool operator==(const Definition& other) const {
+    return name == other.name && code == other.code && sections == other.sections;
+  }
 };
 
 // A definition the reader could not accept, kept as the user wrote it so that
 // a later save writes it back verbatim instead of dropping it.
+// Its code is reserved: no edit hands it out (docs/editing.md), so that fixing
+// the text later does not meet a second definition with the same code.
 struct SkippedText {
   std::size_t before = 0;  // index in Catalogue::definitions that it stood before
   std::string text;        // from its `bulge:` (or the start of the file) to the next one
   Diagnostic reason;       // the one error that made the reader skip it
-  bool operator==(const SkippedText&) const = default;
+  // The code it names, when the reader got as far as a valid code.
+  std::optional<std::int32_t> code = std::nullopt;
+  // Where it stood in Catalogue::source; its line is `source->line`. Neither
+  // is part of its value (text, place and reason are).
+  std::optional<SourceSpan> source = std::nullopt;
+  bool operator==(const SkippedText& other) const {
+    return before == other.before && text == other.text && reason == other.reason;
+  }
 };
 
 struct Catalogue {
   std::vector<Definition> definitions;
   std::vector<SkippedText> skipped;
-  bool operator==(const Catalogue&) const = default;
+  // The text the catalogue was read from, which the spans of its definitions
+  // and skipped texts point into; null for a catalogue made in memory. Not
+  // part of its value.
+  std::shared_ptr<const std::string> source = nullptr;
+  bool operator==(const Catalogue& other) const {
+    return definitions == other.definitions && skipped == other.skipped;
+  }
 };
 
 // The rules a catalogue obeys. Each check returns the message of the first
@@ -79,8 +112,20 @@ struct Catalogue {
 [[nodiscard]] const Definition* findDefinition(const Catalogue& catalogue,
                                                std::string_view code_or_name);
 
-// The smallest code greater than every code in the catalogue, or, when none is
-// left below 2^31, the smallest unused one. nullopt when every code is taken.
-[[nodiscard]] std::optional<std::int32_t> nextFreeCode(const Catalogue& catalogue);
+// The codes a new definition must not take: every definition's and every
+// skipped definition's (those whose code was read), sorted, each once.
+[[nodiscard]] std::vector<std::int32_t> usedCodes(const Catalogue& catalogue);
+
+// The skipped definition that names `code`, or null.
+[[nodiscard]] const SkippedText* findSkipped(const Catalogue& catalogue, std::int64_t code);
+
+// The code a new definition gets: the smallest code greater than every code
+// of usedCodes(catalogue) and of `reserved`, or, when none is left below
+// 2^31, the smallest code used by neither. nullopt when every code is taken.
+// Negative reserved values are ignored. The CLI and the server reserve the
+// codes that scenes still reference, so that a new definition never silently
+// takes over the joints of a deleted one.
+[[nodiscard]] std::optional<std::int32_t> nextFreeCode(const Catalogue& catalogue,
+                                                       std::span<const std::int32_t> reserved = {});
 
 }  // namespace bulgekit

@@ -7,8 +7,10 @@
 // bulgekit/catalogue.h, the same the reader applies, and is all or nothing: an
 // edit that would break a rule leaves the catalogue exactly as it was and says
 // which rule. Skipped definitions (Catalogue::skipped) keep their place among
-// the definitions when definitions are added or removed. docs/editing.md
-// describes the commands built on these functions.
+// the definitions when definitions are added or removed, and their codes are
+// reserved. An edited definition keeps its Definition::source, so that a save
+// (writeEditedCatalogue(), bulgekit/format.h) rewrites it in its place and
+// nothing else. docs/editing.md describes the commands built on these functions.
 #pragma once
 
 #include <cstddef>
@@ -33,15 +35,6 @@ struct EditReport {
   [[nodiscard]] bool ok() const { return !error; }
 };
 
-// Like nextFreeCode(catalogue), but counting `reserved` as used too: the
-// smallest code greater than every code of the catalogue and of `reserved`,
-// or, when none is left below 2^31, the smallest code used by neither.
-// nullopt when every code is taken. The CLI reserves the codes that scenes
-// still reference, so that a new definition never silently takes over the
-// joints of a deleted one.
-[[nodiscard]] std::optional<std::int32_t> nextFreeCode(const Catalogue& catalogue,
-                                                       std::span<const std::int32_t> reserved);
-
 // The flat shape of a new definition: one section at angle 0 with the
 // keypoints `0 0 0` and `1 1 0` (no bulge at all until it is edited).
 [[nodiscard]] std::vector<Section> flatSections();
@@ -49,17 +42,28 @@ struct EditReport {
 // Appends a definition named `name` at the end of the catalogue (after any
 // skipped text that ends the file). Its sections are copied from the
 // definition with code `like`, or are flatSections(). Its code is `code`, or
-// nextFreeCode(catalogue, reserved) when none is given. Refuses a bad name, a
-// code out of range or already in use, and an unknown `like`. A name that
-// another definition already has is allowed, with a warning.
+// nextFreeCode(catalogue, reserved) (bulgekit/catalogue.h) when none is given,
+// which never hands out the code of a skipped definition. Refuses a bad name,
+// a code out of range, in use or held by a skipped definition, and an unknown
+// `like`. A name that another definition already has is allowed, with a warning.
 [[nodiscard]] EditReport addDefinition(Catalogue& catalogue, std::string_view name,
                                        std::optional<std::int64_t> code = std::nullopt,
                                        std::optional<std::int32_t> like = std::nullopt,
                                        std::span<const std::int32_t> reserved = {});
 
-// Inserts `definition` at `index` (clamped to the end) as it is, keeping every
+// The same for a whole definition (what the browser's New and Duplicate
+// send): appended with the code `code`, or nextFreeCode(catalogue, reserved)
+// when none is given (definition.code is then ignored), by the rules of
+// addDefinition. The definition goes in as new: written in canonical form.
+[[nodiscard]] EditReport appendDefinition(Catalogue& catalogue, Definition definition,
+                                          std::optional<std::int64_t> code = std::nullopt,
+                                          std::span<const std::int32_t> reserved = {});
+
+// Inserts `definition` at `index` (clamped to the end) as it is (but as new to
+// the file: without a Definition::source, written in canonical form), keeping every
 // skipped text before the same definition it stood before. Refuses a
-// definition that breaks a rule or whose code is in use.
+// definition that breaks a rule or whose code is in use, by a definition or
+// by a skipped one.
 [[nodiscard]] EditReport insertDefinition(Catalogue& catalogue, std::size_t index,
                                           Definition definition);
 
@@ -69,7 +73,8 @@ struct EditReport {
                                           std::string_view name);
 
 // Gives definition `code` the code `new_code` (in place, keeping its position).
-// Refuses a code out of range or used by another definition; recoding to the
+// Refuses a code out of range or used by another definition, and the code of
+// a skipped definition (naming it and its line); recoding to the
 // same code succeeds and changes nothing. Scenes are not touched here
 // (see recodeReferences in bulgekit/references.h).
 [[nodiscard]] EditReport recodeDefinition(Catalogue& catalogue, std::int32_t code,
@@ -77,7 +82,8 @@ struct EditReport {
 
 // Replaces definition `code` with `definition` (name, code and sections), in
 // place: what the browser's Section editor sends back. The new code may
-// differ, but not clash with another definition.
+// differ, but not clash with another definition or a skipped one. A name
+// another definition has is allowed, with a warning.
 [[nodiscard]] EditReport replaceDefinition(Catalogue& catalogue, std::int32_t code,
                                            Definition definition);
 

@@ -27,6 +27,8 @@ struct ReadResult {
 // earlier accepted definition is replaced by the smallest code above every
 // code read (skipped definitions included), or past 2^31 - 1 the smallest
 // code the file does not name, with a warning; a repeated name is a warning.
+// The catalogue keeps a copy of `text` (Catalogue::source) and each
+// definition's and skipped text's span in it, for writeEditedCatalogue().
 // Diagnostics come in text order; each one's offset is a byte offset into
 // `text` (text.size() for the end of the file), and its line and column, both
 // from 1, count LFs and bytes, a column starting after a leading BOM.
@@ -38,6 +40,18 @@ struct ReadResult {
 // `before` index); one that would begin the file with the bytes of a BOM gets
 // a BOM in front, so that they survive the next read.
 [[nodiscard]] std::string writeCatalogue(const Catalogue& catalogue);
+// The catalogue as an edit of the text it was read from (Catalogue::source),
+// which is what a save writes (docs/format.md, "Edits keep bytes"): each
+// definition whose bytes in the source still read as exactly it, and each
+// skipped text, is written as those bytes, after the blanks and line breaks
+// that stood before it; a definition that changed is written in canonical
+// form in its place; one without a place in the source (added, or moved in
+// from another catalogue) comes after one blank line. What was removed takes
+// the separator before it along. The file's leading and trailing blank lines,
+// its BOM and its line break (LF, or CRLF when its first line ends so, used
+// in the canonical text too) are kept. The result reads back as `catalogue`;
+// when it would not, or without a source, this is writeCatalogue().
+[[nodiscard]] std::string writeEditedCatalogue(const Catalogue& catalogue);
 // One definition in canonical form, ending with a newline.
 [[nodiscard]] std::string writeDefinition(const Definition& definition);
 

@@ -202,7 +202,8 @@ struct SaveResult {
   [[nodiscard]] bool ok() const { return status == SaveStatus::kSaved; }
 };
 
-// Saves `catalogue` to `file.path` as writeCatalogue() spells it, never losing data:
+// Saves `catalogue` to `file.path` as writeEditedCatalogue() spells it (only
+// what changed since it was read is rewritten; docs/format.md), never losing data:
 // under the file's advisory lock (flock on `.NAME.lock` beside it), refuses
 // when the file on disk no longer matches `expected` or when the catalogue is
 // invalid; else writes a temporary file beside the target and fsyncs it, keeps

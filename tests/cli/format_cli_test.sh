@@ -61,8 +61,9 @@ if [ "$(id -u)" != 0 ]; then  # root reads every file, whatever its mode
 fi
 
 # Usage errors: exit 2.
+# Without FILE, the project's catalogue (docs/format.md): here there is none.
 assert_exit 2 "$BULGE" check
-assert_contains "$err" "FILE is required" "check without a file"
+assert_contains "$err" "bulge init" "check without a file, outside a project"
 assert_exit 2 "$BULGE" check "$default" extra
 assert_exit 2 "$BULGE" check --bogus "$default"
 assert_exit 2 "$BULGE" nosuchcommand

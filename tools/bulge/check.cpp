@@ -1,21 +1,25 @@
-// bulge check FILE [--json]: reads a catalogue and reports every problem.
+// bulge check [FILE] [--json]: reads a catalogue and reports every problem.
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
 
 #include "bulgekit/catalogue_json.h"
 #include "command.h"
+#include "project_options.h"
 
 namespace bulge {
 namespace {
 
 struct CheckOptions {
+  ProjectOptions project;
   std::string file;
   bool json = false;
 };
 
 int runCheck(const CheckOptions& options) {
-  LoadedCatalogue loaded = loadCatalogueFile(options.file);
+  const std::optional<std::string> file = catalogueToRead(options.file, options.project);
+  if (!file) return kExitUsage;
+  LoadedCatalogue loaded = loadCatalogueFile(*file);
   if (!loaded.ok) return kExitUsage;
   printDiagnostics(loaded.display_name, loaded.read.diagnostics);
   if (options.json) {
@@ -39,12 +43,16 @@ void setupCheck(CLI::App& app) {
   command->footer(
       "Each problem is printed on stderr as FILE:LINE:COL: error: MESSAGE.\n"
       "Exit 0: all definitions valid; 1: a definition was skipped or an error found;\n"
-      "2: usage or I/O error.\n\n"
+      "2: usage or I/O error.\n"
+      "Without FILE, the project's catalogue (--project, $BULGE_PROJECT, the nearest\n"
+      "misc_data/ above).\n\n"
       "Example:\n  bulge check misc_data/bulge_types\n  cat bulge_types | bulge check - --json");
-  command->add_option("FILE", options->file, "The bulge_types file, or - for stdin")->required();
+  command->add_option("FILE", options->file,
+                      "The bulge_types file, or - for stdin (default: the project's catalogue)");
   command->add_flag("--json", options->json,
                     "Also print {\"file\",\"definitions\",\"skipped\",\"diagnostics\"} as JSON on "
                     "stdout");
+  addProjectOptions(command, options->project);
   command->callback([options] { exitCode() = runCheck(*options); });
 }
 

@@ -1,4 +1,4 @@
-// bulge fmt FILE [-i] [--check]: the canonical form of a catalogue.
+// bulge fmt [FILE] [-i] [--check]: the canonical form of a catalogue.
 #include <fmt/format.h>
 
 #include <iostream>
@@ -6,18 +6,22 @@
 
 #include "bulgekit/file_io.h"
 #include "command.h"
+#include "project_options.h"
 
 namespace bulge {
 namespace {
 
 struct FmtOptions {
+  ProjectOptions project;
   std::string file;
   bool in_place = false;
   bool check = false;
 };
 
 int runFmt(const FmtOptions& options) {
-  LoadedCatalogue loaded = loadCatalogueFile(options.file);
+  const std::optional<std::string> file = catalogueToRead(options.file, options.project);
+  if (!file) return kExitUsage;
+  LoadedCatalogue loaded = loadCatalogueFile(*file);
   if (!loaded.ok) return kExitUsage;
   printDiagnostics(loaded.display_name, loaded.read.diagnostics);
   const std::string canonical = bulgekit::writeCatalogue(loaded.read.catalogue);
@@ -37,7 +41,7 @@ int runFmt(const FmtOptions& options) {
     std::cout << canonical;
     return exitCodeFor(loaded.read);
   }
-  if (options.file == "-") {
+  if (*file == "-") {
     printError("-i needs a file, not standard input");
     return kExitUsage;
   }
@@ -61,8 +65,7 @@ int runFmt(const FmtOptions& options) {
     return kExitFaulty;
   }
   if (canonical == loaded.text) return kExitOk;
-  if (std::string error =
-          bulgekit::writeFileAtomically(options.file, canonical, options.file + ".bak");
+  if (std::string error = bulgekit::writeFileAtomically(*file, canonical, *file + ".bak");
       !error.empty()) {
     printError(error);
     return kExitUsage;
@@ -77,13 +80,17 @@ void setupFmt(CLI::App& app) {
       "Canonical form: one definition after another with a blank line between, numbers\n"
       "as %.6f when that reads back exactly. -i keeps the previous file as FILE.bak and\n"
       "refuses when a definition could not be read, naming it; a file already canonical\n"
-      "is left as it is. --check exits 1 when the file is not canonical.\n\n"
+      "is left as it is. --check exits 1 when the file is not canonical.\n"
+      "Without FILE, the project's catalogue (--project, $BULGE_PROJECT, the nearest\n"
+      "misc_data/ above).\n\n"
       "Example:\n  bulge fmt misc_data/bulge_types --check\n  bulge fmt misc_data/bulge_types -i");
-  command->add_option("FILE", options->file, "The bulge_types file, or - for stdin")->required();
+  command->add_option("FILE", options->file,
+                      "The bulge_types file, or - for stdin (default: the project's catalogue)");
   CLI::Option* in_place =
       command->add_flag("-i,--in-place", options->in_place, "Rewrite the file in place");
   command->add_flag("--check", options->check, "Exit 1 when the file is not canonical")
       ->excludes(in_place);
+  addProjectOptions(command, options->project);
   command->callback([options] { exitCode() = runFmt(*options); });
 }
 

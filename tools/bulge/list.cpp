@@ -1,4 +1,4 @@
-// bulge list FILE [--json]: the Bulge Definitions Lister.
+// bulge list [FILE] [--json]: the Bulge Definitions Lister.
 #include <fmt/format.h>
 
 #include <iostream>
@@ -6,11 +6,13 @@
 
 #include "bulgekit/catalogue_json.h"
 #include "command.h"
+#include "project_options.h"
 
 namespace bulge {
 namespace {
 
 struct ListOptions {
+  ProjectOptions project;
   std::string file;
   bool json = false;
 };
@@ -42,7 +44,9 @@ void printTable(const bulgekit::Catalogue& catalogue) {
 }
 
 int runList(const ListOptions& options) {
-  LoadedCatalogue loaded = loadCatalogueFile(options.file);
+  const std::optional<std::string> file = catalogueToRead(options.file, options.project);
+  if (!file) return kExitUsage;
+  LoadedCatalogue loaded = loadCatalogueFile(*file);
   if (!loaded.ok) return kExitUsage;
   printDiagnostics(loaded.display_name, loaded.read.diagnostics);
   if (options.json) {
@@ -59,10 +63,14 @@ void setupList(CLI::App& app) {
       app.add_subcommand("list", "List the bulge definitions of a bulge_types file");
   command->footer(
       "For each definition: its code, name, number of sections, their angles and the\n"
-      "keypoints in each. Definitions that could not be read are reported on stderr.\n\n"
+      "keypoints in each. Definitions that could not be read are reported on stderr.\n"
+      "Without FILE, the project's catalogue (--project, $BULGE_PROJECT, the nearest\n"
+      "misc_data/ above).\n\n"
       "Example:\n  bulge list misc_data/bulge_types\n  bulge list misc_data/bulge_types --json");
-  command->add_option("FILE", options->file, "The bulge_types file, or - for stdin")->required();
+  command->add_option("FILE", options->file,
+                      "The bulge_types file, or - for stdin (default: the project's catalogue)");
   command->add_flag("--json", options->json, "Print {\"bulges\":[...],\"diagnostics\":[...]}");
+  addProjectOptions(command, options->project);
   command->callback([options] { exitCode() = runList(*options); });
 }
 

@@ -1,5 +1,7 @@
 #include "project_options.h"
 
+#include <fmt/format.h>
+
 #include "command.h"
 
 namespace bulge {
@@ -24,6 +26,20 @@ std::optional<bulgekit::CatalogueLookup> lookUpCatalogue(
     return std::nullopt;
   }
   return lookup;
+}
+
+std::optional<std::string> catalogueToRead(const std::string& file, const ProjectOptions& options) {
+  if (!file.empty()) {
+    if (!options.project.empty() || !options.catalogue.empty()) {
+      printError(fmt::format("give the catalogue as FILE or with {}, not both ('{}')",
+                             options.project.empty() ? "--catalogue" : "--project", file));
+      return std::nullopt;
+    }
+    return file;
+  }
+  std::optional<bulgekit::CatalogueLookup> lookup = lookUpCatalogue(options);
+  if (!lookup) return std::nullopt;
+  return lookup->file->path.string();
 }
 
 std::optional<ProjectCatalogue> loadProjectCatalogue(

@@ -25,6 +25,13 @@ void addProjectOptions(CLI::App* command, ProjectOptions& options);
 std::optional<bulgekit::CatalogueLookup> lookUpCatalogue(
     const ProjectOptions& options, const std::optional<std::filesystem::path>& scene = {});
 
+// The catalogue file a reading command (check, list, show, fmt) works on:
+// FILE when given, else the catalogue of the project, found by the rules of
+// every other command (--project, --catalogue, BULGE_PROJECT, the nearest
+// misc_data/). FILE together with --project or --catalogue is a usage error.
+// Prints the error and returns nullopt when no catalogue can be named.
+std::optional<std::string> catalogueToRead(const std::string& file, const ProjectOptions& options);
+
 struct ProjectCatalogue {
   bulgekit::CatalogueLookup lookup;
   bulgekit::LoadResult load;
