@@ -309,6 +309,38 @@ try {
   await other.close();
   log('stale save from another tab refused and recovered');
 
+  // 6. A file written by hand with a skipped definition that holds code 12:
+  // New takes 13 and warns about the name it repeats; deleting the first
+  // definition leaves the rest, the skipped one included, byte for byte.
+  const partA = 'bulge: "A" code: 1\r\nangle: 0\r\n0 0 0\r\n.5 .5 1e-1\r\n1 1 0';
+  const partB = 'bulge: "B" code: 2\r\nangle: 0\r\n0 0 0\r\n1 1 .25';
+  const broken = 'bulge: "Broken" code: 12\r\nangle: 400\r\n0 0 0\r\n1 1 0';
+  const partC = 'bulge: "C" code: 3\r\nangle: 0\r\n0  0 0\r\n1 1 0';
+  const handMade = `${partA}\r\n\r\n\r\n${partB}\r\n\r\n${broken}\r\n\r\n\r\n${partC}\r\n`;
+  fs.writeFileSync(catalogue, handMade);
+  await page.reload();
+  await page.waitForSelector('body[data-ready="true"]', { timeout: 20000 });
+  await page.waitForSelector(`${tid('lister-row')}[data-code="3"]`);
+  await page.click(tid('btn-new'));
+  await dialogShown(page);
+  await page.fill(tid('dialog-input'), 'B');
+  assert.match(await page.textContent(tid('dialog-warning')), /Another bulge is also named “B” \(code 2\)/);
+  await shot(page, 'new-duplicate-name');
+  await answer(page, true);
+  await page.waitForSelector(`${tid('lister-row')}[data-code="13"]`);
+  assert.match(await page.textContent(tid('banner')), /also named "B" \(code 2\)/);
+  const afterNew = readCatalogue();
+  assert.ok(afterNew.startsWith(handMade), 'New leaves every other byte as it was');
+  assert.match(afterNew.slice(handMade.length), /^\r\nbulge: "B" code: 13\r\n/, 'New appends with code 13, not 12');
+  await chooseRow(page, 1);
+  await page.click(tid('btn-delete'));
+  await dialogShown(page);
+  await answer(page, true);
+  await page.waitForFunction(() => !document.querySelector('[data-testid="lister-row"][data-code="1"]'));
+  assert.equal(readCatalogue(), `${partB}\r\n\r\n${broken}\r\n\r\n\r\n${afterNew.slice(afterNew.indexOf(partC))}`,
+    'deleting A leaves B, the skipped definition and C where they were');
+  log('a skipped code is not handed out; delete keeps the skipped definition in place');
+
   assert.deepEqual(pageErrors, [], 'no errors in the page');
   log('all passed');
 } catch (e) {
