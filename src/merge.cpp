@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "bulgekit/editing.h"
+#include "bulgekit/journal.h"
 #include "bulgekit/scene.h"
 
 namespace bulgekit {
@@ -90,7 +91,10 @@ std::vector<fs::path> sceneFiles(const fs::path& dir) {
   std::error_code ec;
   for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
     std::error_code type_ec;
-    if (it->is_regular_file(type_ec) && isSceneFile(it->path())) files.push_back(it->path());
+    if (it->is_regular_file(type_ec) && isSceneFile(it->path()) &&
+        !isJournalTemporary(it->path().filename().string())) {
+      files.push_back(it->path());
+    }
   }
   std::sort(files.begin(), files.end());
   return files;
@@ -258,6 +262,29 @@ std::int32_t remapCode(std::span<const CodeRemap> remap, std::int32_t code) {
 SceneCopyPlan planSceneCopy(const fs::path& from_dir, const fs::path& to_dir,
                             std::span<const CodeRemap> remap) {
   return makePlan(from_dir, to_dir, remap).plan;
+}
+
+SceneCopyDocuments remapSceneCopy(const fs::path& from_dir, const fs::path& to_dir,
+                                  std::span<const CodeRemap> remap) {
+  SceneCopyDocuments out;
+  FullPlan full = makePlan(from_dir, to_dir, remap);
+  out.plan = std::move(full.plan);
+  if (!out.plan.ok()) return out;
+  for (PlannedScene& scene : full.scenes) {
+    RemappedScene remapped{scene.item, std::move(*scene.document), {}};
+    for (auto& [name, attributes] : scene.joints) {
+      const std::int32_t from = attributes.code;
+      attributes.code = remapCode(remap, from);
+      if (std::optional<Diagnostic> error = assignBulge(remapped.document, name, attributes)) {
+        out.plan.diagnostics.push_back(*error);
+        out.scenes.clear();
+        return out;
+      }
+      remapped.joints.push_back({scene.item.to, name, from, attributes.code});
+    }
+    out.scenes.push_back(std::move(remapped));
+  }
+  return out;
 }
 
 SceneCopyResult copyScenes(const fs::path& from_dir, const fs::path& to_dir,

@@ -819,4 +819,23 @@ std::optional<ProjectError> clearErrlog(const fs::path& errlog) {
   return std::nullopt;
 }
 
+fs::path catalogueLockPath(const CatalogueFile& file) {
+  return targetOf(file.path).lock();
+}
+
+fs::path catalogueTarget(const CatalogueFile& file) {
+  return targetOf(file.path).file;
+}
+
+std::optional<ProjectError> lockCatalogue(const CatalogueFile& file, CatalogueLock& lock) {
+  auto held = std::make_shared<FileLock>();
+  if (auto error = held->acquire(targetOf(file.path).lock())) return error;
+  lock.held = std::move(held);
+  return std::nullopt;
+}
+
+LoadResult loadLockedCatalogue(const CatalogueFile& file, const CatalogueLock& lock) {
+  return loadAt(file, targetOf(file.path), lock.ok());
+}
+
 }  // namespace bulgekit

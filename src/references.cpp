@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <set>
 
+#include "bulgekit/journal.h"
 #include "bulgekit/scene.h"
 
 namespace bulgekit {
@@ -21,7 +22,10 @@ std::vector<std::filesystem::path> sceneFiles(const std::filesystem::path& wire_
   std::error_code ec;
   for (std::filesystem::directory_iterator it(wire_dir, ec), end; !ec && it != end;
        it.increment(ec)) {
-    if (it->is_regular_file(ec) && isSceneFile(it->path())) files.push_back(it->path());
+    if (it->is_regular_file(ec) && isSceneFile(it->path()) &&
+        !isJournalTemporary(it->path().filename().string())) {
+      files.push_back(it->path());
+    }
   }
   std::sort(files.begin(), files.end());
   return files;
@@ -34,6 +38,10 @@ void keepErrors(const std::vector<Diagnostic>& from, std::vector<Diagnostic>& in
 }
 
 }  // namespace
+
+std::vector<std::filesystem::path> sceneFilesIn(const std::filesystem::path& wire_dir) {
+  return sceneFiles(wire_dir);
+}
 
 ReferenceScan scanReferences(const std::filesystem::path& wire_dir) {
   ReferenceScan scan;

@@ -18,6 +18,7 @@
 
 #include "bulgekit/catalogue.h"
 #include "bulgekit/diagnostic.h"
+#include "bulgekit/scene.h"
 
 namespace bulgekit {
 
@@ -121,6 +122,22 @@ struct SceneCopyPlan {
 [[nodiscard]] SceneCopyPlan planSceneCopy(const std::filesystem::path& from_dir,
                                           const std::filesystem::path& to_dir,
                                           std::span<const CodeRemap> remap);
+
+// planSceneCopy with the documents themselves: each scene to write, read and
+// with the remap applied to its joints, for an edit that writes them itself
+// (bulgekit/journal.h). `plan` is what planSceneCopy returns.
+struct RemappedScene {
+  SceneCopyPlan::Item item;
+  SceneDocument document;
+  std::vector<RemappedJoint> joints;
+};
+struct SceneCopyDocuments {
+  SceneCopyPlan plan;
+  std::vector<RemappedScene> scenes;  // empty when the plan has an error
+};
+[[nodiscard]] SceneCopyDocuments remapSceneCopy(const std::filesystem::path& from_dir,
+                                                const std::filesystem::path& to_dir,
+                                                std::span<const CodeRemap> remap);
 
 struct SceneCopyResult {
   std::vector<std::filesystem::path> written;  // scenes written into the target folder

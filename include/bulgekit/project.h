@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -261,6 +262,31 @@ struct EditResult {
 // `edit` runs with the lock held: it must not load or save the same catalogue.
 [[nodiscard]] EditResult editCatalogue(const CatalogueFile& file,
                                        const std::function<EditOutcome(Catalogue&)>& edit);
+
+// The lock every save of a catalogue takes (flock on `.NAME.lock` beside the
+// file the catalogue really is, a symbolic link followed). Edits that change
+// several files (bulgekit/journal.h) and scene saves hold it for their whole
+// length, so it is the project's lock too (docs/projects.md). Released when the
+// last copy is destroyed. Never take it twice in one process: a second flock
+// on another descriptor of the same file waits for the first for ever.
+struct CatalogueLock {
+  std::shared_ptr<void> held;  // opaque; empty when not held
+  [[nodiscard]] bool ok() const { return held != nullptr; }
+};
+
+// The lock file of `file`: `.NAME.lock` beside the file it really is.
+[[nodiscard]] std::filesystem::path catalogueLockPath(const CatalogueFile& file);
+
+// Where the catalogue's bytes really live: `file.path`, a symbolic link followed.
+[[nodiscard]] std::filesystem::path catalogueTarget(const CatalogueFile& file);
+
+// Takes `file`'s lock, waiting for it. Fails only when no lock file can be opened.
+[[nodiscard]] std::optional<ProjectError> lockCatalogue(const CatalogueFile& file,
+                                                        CatalogueLock& lock);
+
+// loadCatalogue() for a caller that holds `file`'s lock (lockCatalogue): the
+// leftover temporary files are always cleaned, and the lock is not taken again.
+[[nodiscard]] LoadResult loadLockedCatalogue(const CatalogueFile& file, const CatalogueLock& lock);
 
 // The current time as the errlog writes it: UTC ISO 8601, `2026-12-13T06:40:00Z`.
 [[nodiscard]] std::string errlogTimestamp();

@@ -29,6 +29,12 @@ struct ReferenceScan {
   std::vector<Diagnostic> diagnostics;     // scenes that could not be read, and why
 };
 
+// Every *.gltf and *.glb directly in `wire_dir` (any case), sorted; the
+// temporary files of a journalled edit (bulgekit/journal.h) are not scenes.
+// A missing folder has none.
+[[nodiscard]] std::vector<std::filesystem::path> sceneFilesIn(
+    const std::filesystem::path& wire_dir);
+
 // Reads every *.gltf and *.glb directly in `wire_dir` (a missing folder is an
 // empty scan) and lists each joint that holds a bulge_code.
 [[nodiscard]] ReferenceScan scanReferences(const std::filesystem::path& wire_dir);

@@ -33,6 +33,9 @@ std::optional<bulgekit::BulgeAttributes> currentAttributes(const bulgekit::Scene
 }
 
 int runAssign(const AssignOptions& options) {
+  // Taken before the scene is read, so that a save made meanwhile is seen at ours.
+  const std::optional<bulgekit::LoadedState> expected = sceneStateBeforeReading(options.scene);
+  if (!expected) return kExitUsage;
   int failure_exit = kExitFaulty;
   std::optional<bulgekit::SceneDocument> document =
       loadSceneFile(options.scene, failure_exit, true);
@@ -60,7 +63,9 @@ int runAssign(const AssignOptions& options) {
     printError(error->message);
     return kExitFaulty;
   }
-  if (!saveSceneKeepingBackup(*document, options.scene)) return kExitUsage;
+  if (!saveSceneKeepingBackup(*document, options.scene, *expected, failure_exit)) {
+    return failure_exit;
+  }
   std::cout << fmt::format(
       "{}: joint '{}' now bulges with \"{}\" (code {}), factor {}, full at {} "
       "degrees{}{}\n",

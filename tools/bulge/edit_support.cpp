@@ -184,6 +184,34 @@ void reportPreserved(const bulgekit::CatalogueFile& file, std::size_t preserved)
       preserved == 1 ? "it" : "them", file.path.string()));
 }
 
+namespace {
+
+// Prints what a journalled edit read and did; kExitOk when it succeeded.
+int reportProjectEdit(const EditTarget& target, const bulgekit::ProjectEditResult& result) {
+  reportRecovery(result.recovery);
+  reportLoad(target.file, result.load);
+  for (const bulgekit::Diagnostic& diagnostic : result.scene_diagnostics) {
+    printError(
+        fmt::format("{}: {}", bulgekit::severityName(diagnostic.severity), diagnostic.message));
+  }
+  switch (result.status) {
+    case bulgekit::EditStatus::kSaved:
+    case bulgekit::EditStatus::kUnchanged:
+      return kExitOk;
+    case bulgekit::EditStatus::kRefused:
+    case bulgekit::EditStatus::kInvalid:
+      printError(fmt::format("refused: {}; nothing was changed", result.message));
+      return kExitFaulty;
+    case bulgekit::EditStatus::kFailed:
+      break;
+  }
+  for (const std::string& note : result.notes) printError(note);
+  printError("error: " + result.message);
+  return kExitUsage;
+}
+
+}  // namespace
+
 int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes) {
   std::vector<bulgekit::SceneReference> references;
   if (!spec.touched_codes.empty() && target.wire) {
@@ -229,17 +257,26 @@ int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes) {
   }
 
   bulgekit::EditReport report;
-  bulgekit::EditResult result =
-      bulgekit::editCatalogue(target.file, [&](bulgekit::Catalogue& catalogue) {
-        if (confirmed && snapshot(catalogue) != *confirmed) {
-          return bulgekit::EditOutcome::refuse(fmt::format(
-              "{} changed on disk after the change was confirmed; run the command again",
-              target.file.display_name));
-        }
-        report = spec.apply(catalogue);
-        if (!report.ok()) return bulgekit::EditOutcome::refuse(*report.error);
-        return bulgekit::EditOutcome::save();
-      });
+  auto edit = [&](bulgekit::Catalogue& catalogue) {
+    if (confirmed && snapshot(catalogue) != *confirmed) {
+      return bulgekit::EditOutcome::refuse(
+          fmt::format("{} changed on disk after the change was confirmed; run the command again",
+                      target.file.display_name));
+    }
+    report = spec.apply(catalogue);
+    if (!report.ok()) return bulgekit::EditOutcome::refuse(*report.error);
+    return bulgekit::EditOutcome::save();
+  };
+  if (spec.plan_scenes && target.wire) {
+    const bulgekit::ProjectEditResult result = bulgekit::editProject(
+        target.file, bulgekit::Project{*target.root}, {spec.description, edit, spec.plan_scenes});
+    const int exit_code = reportProjectEdit(target, result);
+    if (exit_code != kExitOk) return exit_code;
+    for (const std::string& warning : report.warnings) printError("warning: " + warning);
+    reportPreserved(target.file, result.preserved_skipped);
+    return spec.done_scenes(report, result);
+  }
+  bulgekit::EditResult result = bulgekit::editCatalogue(target.file, edit);
   reportLoad(target.file, result.load);
   switch (result.status) {
     case bulgekit::EditStatus::kSaved:
@@ -423,15 +460,60 @@ int runMerge(const EditTarget& target, const MergeSpec& spec) {
     return out.plan.ok() ? kExitOk : kExitFaulty;
   }
 
+  if (spec.scenes_from) {
+    // The catalogue and the copied scenes change together: one journalled
+    // transaction, so that a kill or a full disk leaves all or none of them.
+    auto edit = [&](bulgekit::Catalogue& catalogue) {
+      out.merged = mergeInto(catalogue, spec);
+      if (!out.merged.ok()) return bulgekit::EditOutcome::refuse(*out.merged.error);
+      if (!out.merged.changed()) return bulgekit::EditOutcome::keep();
+      catalogue = out.merged.catalogue;
+      return bulgekit::EditOutcome::save();
+    };
+    // Planned under the lock, so that the remap the scenes get is the one saved.
+    auto plan_scenes = [&](const bulgekit::Catalogue&) {
+      bulgekit::SceneCopyDocuments documents =
+          bulgekit::remapSceneCopy(*spec.scenes_from, *target.wire, out.merged.remap);
+      out.plan = documents.plan;
+      bulgekit::ScenePlan scenes;
+      for (const bulgekit::Diagnostic& diagnostic : documents.plan.diagnostics) {
+        if (diagnostic.severity == bulgekit::Severity::kError)
+          scenes.diagnostics.push_back(diagnostic);
+      }
+      for (bulgekit::RemappedScene& scene : documents.scenes) {
+        bulgekit::SceneToWrite planned{scene.item.to, true, {}, std::move(scene.document), {}};
+        for (const bulgekit::RemappedJoint& joint : scene.joints) {
+          planned.joints.push_back({joint.joint, joint.from, joint.to});
+        }
+        scenes.scenes.push_back(std::move(planned));
+      }
+      return scenes;
+    };
+    bulgekit::ProjectEditResult result = bulgekit::editProject(
+        target.file, bulgekit::Project{*target.root},
+        {fmt::format("merge {} with its scenes", spec.source_name), edit, plan_scenes});
+    printPlanDiagnostics(out.plan);
+    bulgekit::ProjectEditResult quiet = result;
+    quiet.scene_diagnostics.clear();  // printed with the plan, above
+    if (quiet.status == bulgekit::EditStatus::kRefused && !out.plan.ok()) {
+      quiet.message = "some scenes cannot be copied (see above)";
+    }
+    const int exit_code = reportProjectEdit(target, quiet);
+    if (exit_code != kExitOk) return exit_code;
+    reportPreserved(target.file, result.preserved_skipped);
+    for (const bulgekit::SceneToWrite& scene : result.written) out.written.push_back(scene.path);
+    if (spec.json) {
+      printMergeJson(target, spec, out);
+    } else {
+      printMergeText(target, spec, out);
+    }
+    return kExitOk;
+  }
+
   bulgekit::EditResult result =
       bulgekit::editCatalogue(target.file, [&](bulgekit::Catalogue& catalogue) {
         out.merged = mergeInto(catalogue, spec);
         if (!out.merged.ok()) return bulgekit::EditOutcome::refuse(*out.merged.error);
-        // Planned under the lock, so that the remap the scenes get is the one saved.
-        plan(out.merged);
-        if (!out.plan.ok()) {
-          return bulgekit::EditOutcome::refuse("some scenes cannot be copied (see above)");
-        }
         if (!out.merged.changed()) return bulgekit::EditOutcome::keep();
         catalogue = out.merged.catalogue;
         return bulgekit::EditOutcome::save();
@@ -452,28 +534,12 @@ int runMerge(const EditTarget& target, const MergeSpec& spec) {
   }
   for (const std::string& warning : result.warnings) printError("warning: " + warning);
   reportPreserved(target.file, result.preserved_skipped);
-  int exit_code = kExitOk;
-  if (spec.scenes_from) {
-    const bulgekit::SceneCopyResult copied =
-        bulgekit::copyScenes(*spec.scenes_from, *target.wire, out.merged.remap);
-    out.written = copied.written;
-    for (const bulgekit::Diagnostic& diagnostic : copied.diagnostics) {
-      if (diagnostic.severity != bulgekit::Severity::kError) continue;
-      printError("error: " + diagnostic.message);
-      exit_code = kExitUsage;
-    }
-    if (exit_code != kExitOk) {
-      printError(
-          "the catalogue was merged, but not every scene was copied; once the cause is fixed, the "
-          "same merge again copies the rest");
-    }
-  }
   if (spec.json) {
     printMergeJson(target, spec, out);
   } else {
     printMergeText(target, spec, out);
   }
-  return exit_code;
+  return kExitOk;
 }
 
 }  // namespace bulge

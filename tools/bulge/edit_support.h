@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "bulgekit/editing.h"
+#include "bulgekit/journal.h"
 #include "bulgekit/merge.h"
 #include "bulgekit/project.h"
 #include "bulgekit/references.h"
@@ -83,11 +84,19 @@ bool confirmChange(const EditTarget& target,
 //     unchanged) to print what was done; its return value is the exit code.
 // Exit codes: kExitFaulty for a refused or invalid edit or a declined
 // confirmation, kExitUsage for a system error, else `done`'s.
+// An edit that changes scenes too (recode) sets `plan_scenes`: when the
+// target has a wire/ folder, step 3 is then one journalled
+// bulgekit::editProject() transaction (docs/projects.md, "Edits that change
+// several files") that also writes the planned scenes, and `done_scenes` is
+// called instead of `done`, once every scene was saved.
 struct EditSpec {
   std::vector<std::int32_t> touched_codes;
   std::string change;  // for the confirmation
   std::function<bulgekit::EditReport(bulgekit::Catalogue&)> apply;
   std::function<int(const bulgekit::EditReport&, const bulgekit::EditResult&)> done;
+  std::string description;  // the edit as the journal names it ("recode 5 -> 105")
+  std::function<bulgekit::ScenePlan(const bulgekit::Catalogue& edited)> plan_scenes;
+  std::function<int(const bulgekit::EditReport&, const bulgekit::ProjectEditResult&)> done_scenes;
 };
 int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes);
 

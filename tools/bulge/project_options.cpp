@@ -23,7 +23,28 @@ std::optional<bulgekit::CatalogueLookup> lookUpCatalogue(
     printError(lookup.error);
     return std::nullopt;
   }
+  // The project found, and the one whose misc_data/ holds the catalogue, when another.
+  if (lookup.project && !recoverProjectAt(lookup.project->root)) return std::nullopt;
+  if (lookup.file->errlog) {
+    const std::filesystem::path owner = lookup.file->path.parent_path().parent_path();
+    if ((!lookup.project || owner != lookup.project->root) && !recoverProjectAt(owner)) {
+      return std::nullopt;
+    }
+  }
   return lookup;
+}
+
+bool reportRecovery(const bulgekit::RecoveryReport& recovery) {
+  for (const std::string& note : recovery.notes) printError(note);
+  if (recovery.error) {
+    printError("error: " + recovery.error->message);
+    return false;
+  }
+  return true;
+}
+
+bool recoverProjectAt(const std::filesystem::path& root) {
+  return reportRecovery(bulgekit::recoverProject(bulgekit::Project{root}));
 }
 
 std::optional<ProjectCatalogue> loadProjectCatalogue(

@@ -8,6 +8,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "bulgekit/journal.h"
 #include "bulgekit/project.h"
 
 namespace bulge {
@@ -21,9 +22,19 @@ struct ProjectOptions {
 void addProjectOptions(CLI::App* command, ProjectOptions& options);
 
 // Which catalogue the options (and, when given, the scene being worked on) name.
-// Prints the error and returns nullopt when none can be found.
+// Prints the error and returns nullopt when none can be found. Every command
+// that opens a project comes through here: an edit of several files that was
+// interrupted (docs/projects.md) is finished or undone first
+// (bulgekit::recoverProject), and what was done is printed; when it can be
+// neither, the error is printed and nullopt returned.
 std::optional<bulgekit::CatalogueLookup> lookUpCatalogue(
     const ProjectOptions& options, const std::optional<std::filesystem::path>& scene = {});
+
+// Prints what recoverProject() did, one line each, on stderr. False when it failed.
+bool reportRecovery(const bulgekit::RecoveryReport& recovery);
+
+// recoverProject() for the project `root` names, reported; false when it failed.
+bool recoverProjectAt(const std::filesystem::path& root);
 
 struct ProjectCatalogue {
   bulgekit::CatalogueLookup lookup;

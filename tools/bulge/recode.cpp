@@ -35,6 +35,33 @@ int runRecode(const RecodeOptions& options) {
   spec.apply = [&](bulgekit::Catalogue& catalogue) {
     return bulgekit::recodeDefinition(catalogue, *code.code, *new_code);
   };
+  spec.description = fmt::format("recode {} -> {}", *code.code, *new_code);
+  if (*new_code != *code.code) {
+    // The scenes are rewritten in the same journalled transaction as the
+    // catalogue (docs/projects.md), so a kill or a full disk cannot leave them apart.
+    spec.plan_scenes = [&](const bulgekit::Catalogue&) {
+      return bulgekit::planSceneRecode(*target->wire, *code.code,
+                                       static_cast<std::int32_t>(*new_code));
+    };
+  }
+  spec.done_scenes = [&](const bulgekit::EditReport&, const bulgekit::ProjectEditResult& result) {
+    if (result.status == bulgekit::EditStatus::kUnchanged) {
+      std::cout << fmt::format("bulge {} already has code {}; nothing changed\n", *code.code,
+                               *new_code);
+      return kExitOk;
+    }
+    std::cout << fmt::format("recoded bulge {} to {} in {}\n", *code.code, *new_code,
+                             target->file.path.string());
+    // Only scenes whose save succeeded are in `written`.
+    for (const bulgekit::SceneToWrite& scene : result.written) {
+      for (const bulgekit::JointCodeChange& joint : scene.joints) {
+        std::cout << fmt::format("rewrote {} joint {}: code {} -> {}\n",
+                                 displayScene(*target, scene.path), joint.joint, joint.from,
+                                 joint.to);
+      }
+    }
+    return kExitOk;
+  };
   spec.done = [&](const bulgekit::EditReport&, const bulgekit::EditResult& result) {
     if (result.status == bulgekit::EditStatus::kUnchanged) {
       std::cout << fmt::format("bulge {} already has code {}; nothing changed\n", *code.code,
@@ -69,8 +96,10 @@ void setupRecode(CLI::App& app) {
   CLI::App* command =
       app.add_subcommand("recode", "Give a bulge definition a new code, rewriting the scenes");
   command->footer(
-      "The catalogue is saved with the new code, then every scene in wire/ whose joints\n"
-      "reference CODE is rewritten to reference NEWCODE (other joint attributes kept).\n"
+      "The catalogue gets the new code and every scene in wire/ whose joints reference\n"
+      "CODE is rewritten to reference NEWCODE (other joint attributes kept), all in one\n"
+      "journalled edit: after a crash or a full disk, the next bulge command finishes\n"
+      "or undoes it, so the catalogue and the scenes always agree.\n"
       "A NEWCODE already used by another bulge is refused. When scenes reference CODE\n"
       "(or already reference NEWCODE) the joints are listed and the change confirmed.\n\n"
       "Example:\n  bulge recode 5 105\n  bulge recode 5 105 --yes --project my_character");

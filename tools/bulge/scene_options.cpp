@@ -29,20 +29,23 @@ std::optional<ProjectCatalogue> loadCatalogueForScene(const ProjectOptions& opti
   return loadProjectCatalogue(options, std::filesystem::path(scene_path));
 }
 
-bool saveSceneKeepingBackup(const bulgekit::SceneDocument& document, const std::string& path) {
-  bulgekit::FileRead previous = bulgekit::readFile(path);
-  if (previous.contents) {
-    if (std::string error = bulgekit::writeFileAtomically(path + ".bak", *previous.contents);
-        !error.empty()) {
-      printError(error);
-      return false;
-    }
-  }
-  if (std::optional<bulgekit::Diagnostic> error = bulgekit::saveScene(document, path)) {
-    printError(error->message);
-    return false;
-  }
-  return true;
+std::optional<bulgekit::LoadedState> sceneStateBeforeReading(const std::string& path) {
+  std::string error;
+  std::optional<bulgekit::LoadedState> state = bulgekit::fileState(path, &error);
+  if (!state) printError(error);
+  return state;
+}
+
+bool saveSceneKeepingBackup(const bulgekit::SceneDocument& document, const std::string& path,
+                            const bulgekit::LoadedState& expected, int& failure_exit) {
+  const bulgekit::SceneSaveResult saved =
+      bulgekit::saveSceneChecked(document, path, expected, /*keep_backup=*/true);
+  reportRecovery(saved.recovery);
+  if (saved.ok()) return true;
+  failure_exit = saved.status == bulgekit::SceneSaveStatus::kStale ? kExitFaulty : kExitUsage;
+  printError((saved.status == bulgekit::SceneSaveStatus::kStale ? "refused: " : "") +
+             saved.message);
+  return false;
 }
 
 std::optional<int> chooseAnimation(const bulgekit::SceneDocument& document,

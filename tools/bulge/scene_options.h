@@ -23,8 +23,17 @@ std::optional<bulgekit::SceneDocument> loadSceneFile(const std::string& path, in
 std::optional<ProjectCatalogue> loadCatalogueForScene(const ProjectOptions& options,
                                                       const std::string& scene_path);
 
-// Saves a scene the user owns: the previous file is kept as SCENE.bak first.
-bool saveSceneKeepingBackup(const bulgekit::SceneDocument& document, const std::string& path);
+// The content state of SCENE before it is read, for saveSceneKeepingBackup's
+// stale check; nullopt (error printed) when it cannot be read.
+std::optional<bulgekit::LoadedState> sceneStateBeforeReading(const std::string& path);
+
+// Saves a scene the user owns, under its project's lock: the previous file is
+// kept as SCENE.bak first; refused when the scene is no longer `expected`
+// (another command saved it since it was read). On failure the error has been
+// printed and `failure_exit` says how to exit: kExitFaulty for a refused stale
+// save, kExitUsage for a system error.
+bool saveSceneKeepingBackup(const bulgekit::SceneDocument& document, const std::string& path,
+                            const bulgekit::LoadedState& expected, int& failure_exit);
 
 // The animation named by NAME|INDEX, the first one when empty, -1 when the
 // scene has none. Prints the error and returns nullopt for an unknown name.

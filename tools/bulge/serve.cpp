@@ -11,6 +11,7 @@
 #include "bulgekit/project.h"
 #include "bulgekit/server.h"
 #include "command.h"
+#include "project_options.h"
 
 namespace bulge {
 namespace {
@@ -43,6 +44,7 @@ int runServe(const ServeOptions& options) {
     printError(lookup.error);
     return kExitUsage;
   }
+  if (!recoverProjectAt(lookup.project->root)) return kExitUsage;
   bulgekit::ServerOptions server;
   server.project_root = lookup.project->root;
   server.host = options.host;

@@ -14,6 +14,9 @@ struct UnassignOptions {
 };
 
 int runUnassign(const UnassignOptions& options) {
+  // Taken before the scene is read, so that a save made meanwhile is seen at ours.
+  const std::optional<bulgekit::LoadedState> expected = sceneStateBeforeReading(options.scene);
+  if (!expected) return kExitUsage;
   int failure_exit = kExitFaulty;
   std::optional<bulgekit::SceneDocument> document =
       loadSceneFile(options.scene, failure_exit, true);
@@ -23,7 +26,9 @@ int runUnassign(const UnassignOptions& options) {
     printError(error->message);
     return kExitFaulty;
   }
-  if (!saveSceneKeepingBackup(*document, options.scene)) return kExitUsage;
+  if (!saveSceneKeepingBackup(*document, options.scene, *expected, failure_exit)) {
+    return failure_exit;
+  }
   std::cout << options.scene << ": joint '" << options.joint << "' has no bulge now\n";
   return kExitOk;
 }
