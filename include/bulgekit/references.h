@@ -49,7 +49,10 @@ struct ReferenceScan {
 
 // Rewrites, in every scene of `wire_dir` that references `from`, each such
 // joint's code to `to`, keeping its other attributes. Scenes are saved
-// atomically. Returns the references changed and any scene that failed.
+// atomically, one by one, without a journal: a kill midway leaves some on
+// `from`. The CLI's recode uses editProject() with planSceneRecode()
+// (bulgekit/journal.h) instead, which is crash-safe across the files.
+// Returns the references changed and any scene that failed.
 [[nodiscard]] ReferenceScan recodeReferences(const std::filesystem::path& wire_dir,
                                              std::int32_t from, std::int32_t to);
 
