@@ -931,6 +931,15 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   for (std::size_t i = 0; i < plan.scenes.size(); ++i) {
     const SceneToWrite& scene = plan.scenes[i];
     const fs::path dir = scene.path.parent_path();
+    // A merge may bring the first scenes of a project that has no wire/ yet.
+    if (std::error_code ec; !fs::is_directory(dir, ec)) {
+      fs::create_directories(dir, ec);
+      if (ec) {
+        return abandon(fmt::format("cannot create the folder {}: {}; nothing was changed",
+                                   quoted(dir), ec.message()),
+                       ec.value());
+      }
+    }
     const std::string token = randomToken();
     const std::string name = scene.path.filename().string();
     const fs::path new_file =
