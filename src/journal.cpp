@@ -900,7 +900,8 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
     result.message = *why;
     return result;
   }
-  const std::string new_bytes = keep ? old_bytes.bytes : writeCatalogue(edited);
+  // Only the definitions the edit changed are rewritten (docs/format.md, "Edits keep bytes").
+  const std::string new_bytes = keep ? old_bytes.bytes : writeEditedCatalogue(edited);
   ScenePlan plan = edit.plan_scenes ? edit.plan_scenes(edited) : ScenePlan{};
   result.scene_diagnostics = plan.diagnostics;
   if (hasErrors(plan.diagnostics)) {
