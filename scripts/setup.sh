@@ -16,6 +16,7 @@ packages=(
   chromium
   nodejs npm
   util-linux tmux
+  strace
 )
 
 missing=()

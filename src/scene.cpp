@@ -4,14 +4,16 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <fstream>
+#include <functional>
 #include <limits>
 #include <map>
 #include <set>
 #include <sstream>
 #include <variant>
 
+#include "posix_file.h"
 #include "scene_impl.h"
+#include "scene_uri.h"
 
 namespace bulgekit {
 
@@ -258,14 +260,21 @@ bool allFinite(const std::vector<double>& values) {
   return std::all_of(values.begin(), values.end(), [](double v) { return std::isfinite(v); });
 }
 
-// Built by appending: GCC 12 warns falsely (-Wrestrict) on "'" + std::string.
+// A name or value from the file, quoted and cut short (docs/scenes.md, "Diagnostics").
 std::string quote(std::string_view s) {
-  std::string out;
-  out.reserve(s.size() + 2);
-  out += '\'';
-  out += s;
-  out += '\'';
-  return out;
+  return quoteValue(s);
+}
+
+// A message that carries text from the file which bulgekit did not quote itself (tinygltf's,
+// the JSON parser's): cut to a few hundred bytes, so that a 70 MB value is not echoed.
+std::string shortened(std::string message) {
+  constexpr std::size_t kLimit = 300;
+  if (message.size() <= kLimit) return message;
+  const std::size_t total = message.size();
+  std::size_t cut = 200;
+  while (cut > 0 && (static_cast<unsigned char>(message[cut]) & 0xC0) == 0x80) --cut;
+  message.resize(cut);
+  return message + "... (" + std::to_string(total) + " bytes in all)";
 }
 
 // tinygltf error text: one message per line, trailing newlines dropped.
@@ -287,17 +296,45 @@ std::uint32_t readU32(const std::uint8_t* p) {
 
 // --- file access for tinygltf --------------------------------------------------
 
+// What tinygltf may read: only the files bulgekit resolved (src/scene_uri.h) and read itself
+// before tinygltf runs, keyed as tinygltf asks for them. tinygltf never touches the file system.
 struct FileAccess {
-  std::string base_dir;  // empty: no file may be read
+  struct File {
+    std::filesystem::path source;  // the file the bytes came from, for telling keys apart
+    std::vector<unsigned char> bytes;
+    int uses = 0;
+  };
+  using Files = std::map<std::string, File>;
+  Files files;
 };
+
+// The name under which tinygltf asks for the file of `uri`: its own decoding (dlib::urldecode,
+// where '+' is a space and a bad escape decodes anyway), with no folder in front (the base
+// folder given to tinygltf is empty).
+std::string tinygltfKey(std::string_view uri) {
+  const auto hex = [](char c) -> unsigned {
+    if (c >= '0' && c <= '9') return static_cast<unsigned>(c - '0');
+    if (c >= 'a' && c <= 'f') return static_cast<unsigned>(c - 'a' + 10);
+    if (c >= 'A' && c <= 'F') return static_cast<unsigned>(c - 'A' + 10);
+    return 0;
+  };
+  std::string out;
+  for (std::size_t i = 0; i < uri.size(); ++i) {
+    if (uri[i] == '+') {
+      out += ' ';
+    } else if (uri[i] == '%' && uri.size() > i + 2) {
+      out += static_cast<char>((hex(uri[i + 1]) << 4 | hex(uri[i + 2])) & 0xFF);
+      i += 2;
+    } else {
+      out += uri[i];
+    }
+  }
+  return out;
+}
 
 bool fsFileExists(const std::string& path, void* user) {
   const auto* access = static_cast<const FileAccess*>(user);
-  if (access == nullptr || access->base_dir.empty()) return false;
-  // tinygltf also searches the current directory; only the scene's own folder counts.
-  if (path.rfind(access->base_dir, 0) != 0) return false;
-  std::error_code ec;
-  return std::filesystem::is_regular_file(path, ec);
+  return access != nullptr && access->files.count(path) > 0;
 }
 
 std::string fsExpandPath(const std::string& path, void*) {
@@ -306,16 +343,18 @@ std::string fsExpandPath(const std::string& path, void*) {
 
 bool fsReadWholeFile(std::vector<unsigned char>* out, std::string* err, const std::string& path,
                      void* user) {
-  if (!fsFileExists(path, user)) {
-    if (err) *err = "cannot read " + path;
+  auto* access = static_cast<FileAccess*>(user);
+  if (access == nullptr || access->files.count(path) == 0) {
+    if (err) *err = "not one of the files bulgekit read for the scene";
     return false;
   }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    if (err) *err = "cannot open " + path;
-    return false;
+  const auto it = access->files.find(path);
+  if (--it->second.uses <= 0) {
+    *out = std::move(it->second.bytes);
+    access->files.erase(it);
+  } else {
+    *out = it->second.bytes;
   }
-  out->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   return true;
 }
 
@@ -860,11 +899,247 @@ class Checker {
   bool ok_ = true;
 };
 
+// Every index, count, offset and enumerated field of glTF 2.0 that tinygltf reads, checked as
+// the 64-bit value the JSON holds before tinygltf narrows it: tinygltf keeps most of them in an
+// int and silently truncates (2^32 + 3 becomes 3), or drops a field that is not an integer.
+// Whether an index names an existing object is the Checker's job, after tinygltf.
+class IndexPrecheck {
+ public:
+  IndexPrecheck(const Json& root, const std::function<void(std::string)>& error)
+      : root_(root), error_(error) {}
+
+  void run() {
+    if (root_.contains("scene")) small(root_, "scene", "the default scene");
+    each("scenes", "scene",
+         [&](const Json& scene, const std::string& what) { smallArray(scene, "nodes", what); });
+    each("nodes", "node", [&](const Json& node, const std::string& what) {
+      for (const char* key : {"camera", "skin", "mesh"}) small(node, key, what);
+      smallArray(node, "children", what);
+    });
+    each("skins", "skin", [&](const Json& skin, const std::string& what) {
+      for (const char* key : {"inverseBindMatrices", "skeleton"}) small(skin, key, what);
+      smallArray(skin, "joints", what);
+    });
+    each("meshes", "mesh", [&](const Json& mesh, const std::string& what) {
+      items(mesh, "primitives", what + " primitive",
+            [&](const Json& primitive, const std::string& where) {
+              smallObject(primitive, "attributes", where);
+              for (const char* key : {"indices", "material", "mode"}) small(primitive, key, where);
+              items(primitive, "targets", where + " morph target",
+                    [&](const Json& target, const std::string& at) {
+                      if (target.is_object()) {
+                        for (const auto& [name, value] : target.items())
+                          smallValue(value, name, at);
+                      }
+                    });
+            });
+    });
+    each("accessors", "accessor", [&](const Json& accessor, const std::string& what) {
+      for (const char* key : {"bufferView", "componentType"}) small(accessor, key, what);
+      for (const char* key : {"byteOffset", "count"}) large(accessor, key, what);
+      const auto sparse = accessor.find("sparse");
+      if (sparse == accessor.end() || !sparse->is_object()) return;
+      const std::string where = what + " sparse";
+      small(*sparse, "count", where);
+      for (const char* part : {"indices", "values"}) {
+        const auto it = sparse->find(part);
+        if (it == sparse->end() || !it->is_object()) continue;
+        const std::string at = where + " " + part;
+        for (const char* key : {"bufferView", "byteOffset", "componentType"}) small(*it, key, at);
+      }
+    });
+    each("bufferViews", "bufferView", [&](const Json& view, const std::string& what) {
+      for (const char* key : {"buffer", "target"}) small(view, key, what);
+      for (const char* key : {"byteOffset", "byteLength", "byteStride"}) large(view, key, what);
+    });
+    each("buffers", "buffer",
+         [&](const Json& buffer, const std::string& what) { large(buffer, "byteLength", what); });
+    each("animations", "animation", [&](const Json& animation, const std::string& what) {
+      items(animation, "channels", what + " channel",
+            [&](const Json& channel, const std::string& where) {
+              small(channel, "sampler", where);
+              const auto target = channel.find("target");
+              if (target != channel.end() && target->is_object())
+                small(*target, "node", where + " target");
+            });
+      items(animation, "samplers", what + " sampler",
+            [&](const Json& sampler, const std::string& where) {
+              for (const char* key : {"input", "output"}) small(sampler, key, where);
+            });
+    });
+    each("images", "image",
+         [&](const Json& image, const std::string& what) { small(image, "bufferView", what); });
+    each("textures", "texture", [&](const Json& texture, const std::string& what) {
+      for (const char* key : {"sampler", "source"}) small(texture, key, what);
+    });
+    each("samplers", "sampler", [&](const Json& sampler, const std::string& what) {
+      for (const char* key : {"magFilter", "minFilter", "wrapS", "wrapT"})
+        small(sampler, key, what);
+    });
+    each("materials", "material", [&](const Json& material, const std::string& what) {
+      const auto texture_info = [&](const Json& owner, const char* key) {
+        const auto it = owner.find(key);
+        if (it == owner.end() || !it->is_object()) return;
+        for (const char* field : {"index", "texCoord"}) small(*it, field, what + " " + key);
+      };
+      for (const char* key : {"normalTexture", "occlusionTexture", "emissiveTexture"}) {
+        texture_info(material, key);
+      }
+      const auto pbr = material.find("pbrMetallicRoughness");
+      if (pbr != material.end() && pbr->is_object()) {
+        for (const char* key : {"baseColorTexture", "metallicRoughnessTexture"}) {
+          texture_info(*pbr, key);
+        }
+      }
+    });
+    if (suppressed_ > 0) {
+      error_("and " + std::to_string(suppressed_) + " more fields like these");
+    }
+  }
+
+ private:
+  // A hostile file may hold millions of bad fields; the first few say enough.
+  static constexpr int kMaxReported = 20;
+  // tinygltf keeps these in an int.
+  static constexpr std::uint64_t kIntMax = std::numeric_limits<std::int32_t>::max();
+  // And these in a size_t, which holds any integer the JSON parser keeps as one.
+  static constexpr std::uint64_t kSizeMax = std::numeric_limits<std::uint64_t>::max();
+
+  template <typename F>
+  void each(const char* kind, const char* singular, const F& f) {
+    const auto it = root_.find(kind);
+    if (it == root_.end() || !it->is_array()) return;
+    for (std::size_t i = 0; i < it->size(); ++i) {
+      if ((*it)[i].is_object()) f((*it)[i], std::string(singular) + " " + std::to_string(i));
+    }
+  }
+
+  template <typename F>
+  void items(const Json& owner, const char* key, const std::string& what, const F& f) {
+    const auto it = owner.find(key);
+    if (it == owner.end() || !it->is_array()) return;
+    for (std::size_t i = 0; i < it->size(); ++i) {
+      if ((*it)[i].is_object()) f((*it)[i], what + " " + std::to_string(i));
+    }
+  }
+
+  static std::string describe(const Json& value) {
+    switch (value.type()) {
+      case Json::value_t::string:
+        return "the string " + quoteValue(value.get_ref<const std::string&>());
+      case Json::value_t::array:
+        return "an array";
+      case Json::value_t::object:
+        return "an object";
+      case Json::value_t::boolean:
+        return value.get<bool>() ? "true" : "false";
+      case Json::value_t::null:
+        return "null";
+      default:
+        return value.dump();
+    }
+  }
+
+  void check(const Json& value, const std::string& key, const std::string& what,
+             std::uint64_t max) {
+    const std::string name = what + ": " + quoteValue(key);
+    if (value.is_number_unsigned()) {
+      const std::uint64_t v = value.get<std::uint64_t>();
+      if (v > max) {
+        report(name + " is " + std::to_string(v) +
+               ", more than the largest value bulgekit reads (" + std::to_string(max) + ")");
+      }
+    } else if (value.is_number_integer()) {
+      report(name + " is " + std::to_string(value.get<std::int64_t>()) +
+             ", but it must not be negative");
+    } else {
+      report(name + " must be a whole number, not " + describe(value));
+    }
+  }
+
+  void small(const Json& owner, const char* key, const std::string& what) {
+    const auto it = owner.find(key);
+    if (it != owner.end()) check(*it, key, what, kIntMax);
+  }
+  void large(const Json& owner, const char* key, const std::string& what) {
+    const auto it = owner.find(key);
+    if (it != owner.end()) check(*it, key, what, kSizeMax);
+  }
+  void smallValue(const Json& value, const std::string& key, const std::string& what) {
+    check(value, key, what, kIntMax);
+  }
+  void smallArray(const Json& owner, const char* key, const std::string& what) {
+    const auto it = owner.find(key);
+    if (it == owner.end() || !it->is_array()) return;
+    for (std::size_t i = 0; i < it->size(); ++i) {
+      check((*it)[i], std::string(key) + "[" + std::to_string(i) + "]", what, kIntMax);
+    }
+  }
+  void smallObject(const Json& owner, const char* key, const std::string& what) {
+    const auto it = owner.find(key);
+    if (it == owner.end() || !it->is_object()) return;
+    for (const auto& [name, value] : it->items()) {
+      check(value, std::string(key) + "." + name, what, kIntMax);
+    }
+  }
+
+  void report(std::string message) {
+    if (++reported_ <= kMaxReported) {
+      error_(std::move(message));
+    } else {
+      ++suppressed_;
+    }
+  }
+
+  const Json& root_;
+  const std::function<void(std::string)>& error_;
+  int reported_ = 0;
+  std::size_t suppressed_ = 0;
+};
+
+// The media types of the data: URIs tinygltf decodes (IsDataURI); any other data: URI it
+// would take for a file name.
+constexpr const char* kDecodedDataUris[] = {"data:application/octet-stream;base64,",
+                                            "data:application/gltf-buffer;base64,",
+                                            "data:image/jpeg;base64,",
+                                            "data:image/png;base64,",
+                                            "data:image/bmp;base64,",
+                                            "data:image/gif;base64,",
+                                            "data:text/plain;base64,"};
+
+// The header tinygltf decodes `uri` by, or empty when it does not.
+std::string_view decodedDataUriHeader(std::string_view uri) {
+  for (const char* header : kDecodedDataUris) {
+    if (uri.rfind(header, 0) == 0) return header;
+  }
+  return {};
+}
+
+// How many bytes a base64 payload decodes to, found without decoding it; nullopt when it is
+// not base64 (padding optional, as tinygltf reads it).
+std::optional<std::uint64_t> base64Size(std::string_view payload) {
+  std::size_t length = payload.size();
+  std::size_t padding = 0;
+  while (padding < 2 && length > 0 && payload[length - 1] == '=') {
+    --length;
+    ++padding;
+  }
+  for (std::size_t i = 0; i < length; ++i) {
+    const char c = payload[i];
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '+' && c != '/') return std::nullopt;
+  }
+  if (length % 4 == 1 || (padding > 0 && (length + padding) % 4 != 0)) return std::nullopt;
+  return std::uint64_t{length / 4} * 3 + (length % 4 == 0 ? 0 : length % 4 - 1);
+}
+
 // Checks on the JSON that must come before tinygltf reads it, because tinygltf
 // itself would read out of bounds, drop objects silently (so that indices no
 // longer match the file) or reach for files it must not.
+//
+// The external files a scene names are resolved and read here (src/scene_uri.h), into
+// `access`, so that tinygltf reads nothing itself; `roots` is null for a scene held in memory.
 bool precheckJson(const SceneDocument::Impl& impl, const Json& root, bool is_glb,
-                  bool files_allowed, std::vector<Diagnostic>& out) {
+                  const SceneRoots* roots, FileAccess& access, std::vector<Diagnostic>& out) {
   bool ok = true;
   const auto error = [&](std::string message) {
     out.push_back(sceneError(impl, std::move(message)));
@@ -901,8 +1176,34 @@ bool precheckJson(const SceneDocument::Impl& impl, const Json& root, bool is_glb
   if (version == asset->end() || !version->is_string()) {
     error("not a glTF file: \"asset\" has no \"version\"");
   } else if (version->get<std::string>().rfind("2.", 0) != 0) {
-    error("glTF version " + version->get<std::string>() + " is not supported (2.x is)");
+    const std::string& text = version->get_ref<const std::string&>();
+    const bool plain = text.size() <= 16 && std::all_of(text.begin(), text.end(), [](char c) {
+                         return std::isalnum(static_cast<unsigned char>(c)) || c == '.';
+                       });
+    error("glTF version " + (plain ? text : quote(text)) + " is not supported (2.x is)");
   }
+  const std::function<void(std::string)> index_error = error;
+  IndexPrecheck(root, index_error).run();
+  if (!ok) return false;
+  const auto warning = [&](std::string message) {
+    out.push_back(sceneWarning(impl, std::move(message)));
+  };
+  // Registers bytes for tinygltf under the key it will ask for; false when two uris that name
+  // different files would share a key.
+  const auto provide = [&](const std::string& uri, const std::filesystem::path& source,
+                           std::vector<unsigned char> bytes) {
+    auto [it, inserted] = access.files.try_emplace(tinygltfKey(uri));
+    if (!inserted && it->second.source != source) return false;
+    if (inserted) {
+      it->second.source = source;
+      it->second.bytes = std::move(bytes);
+    }
+    ++it->second.uses;
+    return true;
+  };
+  // What tinygltf is given for an image: never read (nothing in bulgekit looks at pixels), so a
+  // byte in its place.
+  const std::vector<unsigned char> kUnreadImage{0};
 
   const Json* buffers = array("buffers");
   const Json* views = array("bufferViews");
@@ -911,12 +1212,58 @@ bool precheckJson(const SceneDocument::Impl& impl, const Json& root, bool is_glb
       const Json& buffer = (*buffers)[i];
       const auto uri = buffer.is_object() ? buffer.find("uri") : buffer.end();
       const bool has_uri = buffer.is_object() && uri != buffer.end() && uri->is_string();
-      if (!has_uri && !(is_glb && i == 0)) {
-        error("buffer " + std::to_string(i) + " has no uri" +
-              (is_glb ? " (only the first buffer of a .glb may use its BIN chunk)" : ""));
-      } else if (has_uri && uri->get<std::string>().rfind("data:", 0) != 0 && !files_allowed) {
-        error("buffer " + std::to_string(i) + " refers to the external file " +
-              quote(uri->get<std::string>()) + ", which cannot be read for a scene held in memory");
+      const std::string what = "buffer " + std::to_string(i);
+      if (!has_uri) {
+        if (!(is_glb && i == 0)) {
+          error(what + " has no uri" +
+                (is_glb ? " (only the first buffer of a .glb may use its BIN chunk)" : ""));
+        }
+        continue;
+      }
+      const std::string& text = uri->get_ref<const std::string&>();
+      const auto length_it = buffer.find("byteLength");
+      if (length_it == buffer.end()) {
+        error(what + " has no byteLength");
+        continue;
+      }
+      const std::uint64_t length = length_it->get<std::uint64_t>();
+      if (text.rfind("data:", 0) == 0) {
+        const std::string_view header = decodedDataUriHeader(text);
+        const std::optional<std::uint64_t> size =
+            header.empty() ? std::nullopt
+                           : base64Size(std::string_view(text).substr(header.size()));
+        if (header.empty()) {
+          error(what + ": its uri " + quote(text) +
+                " is not a data: URI glTF allows for a buffer (base64, of "
+                "application/octet-stream or application/gltf-buffer)");
+        } else if (!size) {
+          error(what + ": its data: URI " + quote(text) + " is not valid base64");
+        } else if (*size != length) {
+          error(what + ": its data: URI holds " + std::to_string(*size) +
+                " bytes, but its byteLength is " + std::to_string(length));
+        }
+        continue;
+      }
+      if (roots == nullptr) {
+        error(what + " refers to the external file " + quote(text) +
+              ", which cannot be read for a scene held in memory");
+        continue;
+      }
+      ResourceRead read = readSceneResource(text, *roots, length);
+      if (!read.bytes) {
+        error(what + ": uri " + quote(text) + " " + read.error);
+      } else if (read.bytes->size() != length) {
+        error(what + ": uri " + quote(text) + " names a file of " +
+              std::to_string(read.bytes->size()) + " bytes, but its byteLength is " +
+              std::to_string(length));
+      } else {
+        std::vector<unsigned char> bytes(read.bytes->begin(), read.bytes->end());
+        std::string().swap(*read.bytes);
+        if (!provide(text, read.path, std::move(bytes))) {
+          error(what + ": uri " + quote(text) +
+                " names a different file than another buffer's uri that tinygltf reads as the "
+                "same name; rename one of the files");
+        }
       }
     }
   }
@@ -934,9 +1281,42 @@ bool precheckJson(const SceneDocument::Impl& impl, const Json& root, bool is_glb
   };
   if (const Json* images = array("images")) {
     for (std::size_t i = 0; i < images->size(); ++i) {
+      const std::string what = "image " + std::to_string(i);
       if (const auto view = index_of((*images)[i], "bufferView"); view && !view_fits(*view)) {
-        error("image " + std::to_string(i) + " refers to bufferView " + std::to_string(*view) +
+        error(what + " refers to bufferView " + std::to_string(*view) +
               ", which does not exist or runs past the end of its buffer");
+      }
+      const Json& image = (*images)[i];
+      const auto uri = image.is_object() ? image.find("uri") : image.end();
+      if (!image.is_object() || uri == image.end() || !uri->is_string()) continue;
+      const std::string& text = uri->get_ref<const std::string&>();
+      if (text.rfind("data:", 0) == 0) {
+        const std::size_t comma = text.find(',');
+        const std::uint64_t payload = comma == std::string::npos ? 0 : text.size() - comma - 1;
+        if (payload / 4 * 3 > kMaxImageBytes) {
+          error(what + ": its data: URI holds about " + std::to_string(payload / 4 * 3) +
+                " bytes, more than the " + std::to_string(kMaxImageBytes) + " an image may have");
+        } else if (decodedDataUriHeader(text).empty()) {
+          (void)provide(text, text, kUnreadImage);  // kept as it is, never decoded
+        }
+        continue;
+      }
+      if (roots == nullptr) {
+        (void)provide(text, text, kUnreadImage);  // kept as it is: no folder to look in
+        continue;
+      }
+      const UriResolution resolution = resolveSceneUri(text, *roots);
+      if (resolution.missing) {
+        warning(what + ": uri " + quote(text) + " " + resolution.error + "; it is kept as it is");
+        (void)provide(text, text, kUnreadImage);
+      } else if (!resolution.path) {
+        error(what + ": uri " + quote(text) + " " + resolution.error);
+      } else if (resolution.size > kMaxImageBytes) {
+        error(what + ": uri " + quote(text) + " is refused: the file is " +
+              std::to_string(resolution.size) + " bytes, more than the " +
+              std::to_string(kMaxImageBytes) + " an image may have");
+      } else {
+        (void)provide(text, *resolution.path, kUnreadImage);
       }
     }
   }
@@ -1487,7 +1867,7 @@ std::optional<Json> parseJson(const char* begin, const char* end, std::string& e
   } catch (const TooDeep&) {
     error = "the JSON is nested more than " + std::to_string(kMaxJsonDepth) + " levels deep";
   } catch (const Json::exception& e) {
-    error = std::string("not valid JSON: ") + e.what();
+    error = shortened(std::string("not valid JSON: ") + e.what());
   }
   return std::nullopt;
 }
@@ -1554,16 +1934,13 @@ void loadInto(SceneLoadResult& result, std::span<const std::uint8_t> bytes, std:
   auto source = parseJson(json_begin, json_end, json_error);
   if (!source) return fail(json_error);
   if (!source->is_object()) return fail("not a glTF file: the JSON is not an object");
-  const bool files_allowed = !base_dir.empty();
-  if (!precheckJson(impl, *source, is_glb, files_allowed, diagnostics)) return;
-
+  std::optional<SceneRoots> roots;
+  if (!base_dir.empty()) roots = sceneRootsFor(base_dir);
   FileAccess access;
-  if (files_allowed) {
-    std::error_code ec;
-    auto absolute = std::filesystem::absolute(base_dir, ec);
-    access.base_dir = (ec ? base_dir : absolute).lexically_normal().string();
-    if (access.base_dir.empty()) access.base_dir = ".";
-    impl.source_dir = access.base_dir;
+  if (!precheckJson(impl, *source, is_glb, roots ? &*roots : nullptr, access, diagnostics)) return;
+  if (roots) {
+    impl.source_dir = roots->folder;
+    impl.roots = roots;
   }
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(keepImageAsIs, nullptr);
@@ -1574,21 +1951,22 @@ void loadInto(SceneLoadResult& result, std::span<const std::uint8_t> bytes, std:
   try {
     if (is_glb) {
       loaded = loader.LoadBinaryFromMemory(&impl.model, &err, &warn, bytes.data(),
-                                           static_cast<unsigned int>(glb_length), access.base_dir);
+                                           static_cast<unsigned int>(glb_length), "");
     } else {
       loaded = loader.LoadASCIIFromString(&impl.model, &err, &warn, json_begin,
-                                          static_cast<unsigned int>(json_end - json_begin),
-                                          access.base_dir);
+                                          static_cast<unsigned int>(json_end - json_begin), "");
     }
   } catch (const std::exception& e) {
     loaded = false;
     err = std::string("tinygltf failed: ") + e.what();
   }
-  for (const auto& line : splitLines(warn)) diagnostics.push_back(sceneWarning(impl, line));
+  for (const auto& line : splitLines(warn)) {
+    diagnostics.push_back(sceneWarning(impl, shortened(line)));
+  }
   if (!loaded) {
     const auto lines = splitLines(err);
     if (lines.empty()) fail("could not be read as glTF");
-    for (const auto& line : lines) fail(line);
+    for (const auto& line : lines) fail(shortened(line));
     return;
   }
 
@@ -1652,15 +2030,18 @@ SceneLoadResult loadScene(const std::filesystem::path& path) {
   };
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) return fail("is a directory, not a glTF file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return fail(std::string("cannot open: ") + std::strerror(errno));
-  std::vector<std::uint8_t> bytes;
-  try {
-    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  } catch (const std::exception& e) {
-    return fail(std::string("cannot read: ") + e.what());
+  posix::RegularFileRead read = posix::readRegularFile(path, kMaxSceneBytes);
+  if (!read.contents) {
+    if (read.error_number != 0)
+      return fail(std::string("cannot open: ") + std::strerror(read.error_number));
+    // "cannot read 'PATH': REASON" names the file again; the diagnostic names it once.
+    const std::size_t reason = read.error.find("': ");
+    return fail("cannot read: " +
+                (reason == std::string::npos ? read.error : read.error.substr(reason + 3)));
   }
-  if (in.bad()) return fail("cannot read");
+  const std::string& text = *read.contents;
+  const std::span<const std::uint8_t> bytes(reinterpret_cast<const std::uint8_t*>(text.data()),
+                                            text.size());
   std::filesystem::path dir = path.parent_path();
   if (dir.empty()) dir = ".";
   return loadSceneFromMemory(bytes, name, dir);

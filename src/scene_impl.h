@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bulgekit/scene.h"
+#include "scene_uri.h"
 
 namespace bulgekit {
 
@@ -63,6 +64,7 @@ struct SceneDocument::Impl {
   // to it directly.
   Json source;
   std::filesystem::path source_dir;            // where external resources were found
+  std::optional<SceneRoots> roots;             // where they may be (null: held in memory)
   std::vector<BufferOrigin> buffer_origin;     // per model buffer
   std::vector<std::string> buffer_uri;         // the external uri, per model buffer
   int own_buffer = -1;                         // buffer that new data is appended to

@@ -248,12 +248,15 @@ std::optional<std::string> encode(const SceneDocument::Impl& impl, bool binary,
       const std::string file = percentDecode(uri->get<std::string>());
       if (impl.source_dir.empty()) continue;
       if (target_dir != nullptr && sameFile(impl.source_dir / file, *target_dir / file)) continue;
-      std::ifstream in(impl.source_dir / file, std::ios::binary);
-      if (!in) continue;  // it was missing when read too; keep the reference
-      const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                                            std::istreambuf_iterator<char>());
+      if (!impl.roots) continue;
+      // Read under the rules of loading (docs/scenes.md), again: the file may have changed.
+      const ResourceRead read =
+          readSceneResource(uri->get<std::string>(), *impl.roots, kMaxImageBytes);
+      if (read.missing) continue;  // it was missing when read too; keep the reference
+      if (!read.bytes) return "image uri " + quoteValue(uri->get<std::string>()) + " " + read.error;
+      const auto* bytes = reinterpret_cast<const std::uint8_t*>(read.bytes->data());
       image["uri"] =
-          "data:" + imageMime(image, file) + ";base64," + base64(bytes.data(), bytes.size());
+          "data:" + imageMime(image, file) + ";base64," + base64(bytes, read.bytes->size());
     }
   }
 

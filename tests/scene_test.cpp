@@ -960,6 +960,81 @@ TEST(BadInput, OutOfRangeIndices) {
   }
 }
 
+// tinygltf keeps most indices in an int: before the 64-bit checks, 2^32 + 3 was read as 3.
+TEST(BadInput, IndexFieldsAreCheckedAs64BitValuesBeforeTinygltfNarrowsThem) {
+  const std::string too_large = ", more than the largest value bulgekit reads (2147483647)";
+  {
+    Gltf g = skinnedTriangle();
+    g.json["skins"][0]["joints"] = {1, 4294967298ull};  // 2 once truncated: a valid joint
+    expectLoadError(load(g), "test.gltf: skin 0: 'joints[1]' is 4294967298" + too_large);
+  }
+  {
+    Gltf g = skinnedTriangle();
+    g.json["nodes"][0]["mesh"] = 4294967296ull;  // 0 once truncated
+    expectLoadError(load(g), "test.gltf: node 0: 'mesh' is 4294967296" + too_large);
+  }
+  {
+    Gltf g = skinnedTriangle();
+    g.json["accessors"][0]["sparse"] = {{"count", 4294967299ull},  // 3 once truncated
+                                        {"indices", {{"bufferView", 1}, {"componentType", kUByte}}},
+                                        {"values", {{"bufferView", 0}}}};
+    expectLoadError(load(g), "test.gltf: accessor 0 sparse: 'count' is 4294967299" + too_large);
+  }
+  {
+    Gltf g = skinnedTriangle();
+    g.json["accessors"][0]["componentType"] = 4294967296ull + kFloat;
+    expectLoadError(load(g), "accessor 0: 'componentType' is 4294972422" + too_large);
+  }
+  {
+    Gltf g = skinnedTriangle();
+    g.json["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 4294967296ull;
+    expectLoadError(load(g), "mesh 0 primitive 0: 'attributes.POSITION' is 4294967296" + too_large);
+  }
+  {
+    Gltf g = skinnedTriangle();
+    g.json["nodes"][0]["mesh"] = 0.5;  // tinygltf dropped it: the node had no mesh
+    expectLoadError(load(g), "node 0: 'mesh' must be a whole number, not 0.5");
+    g.json["nodes"][0]["mesh"] = "0";
+    expectLoadError(load(g), "node 0: 'mesh' must be a whole number, not the string '0'");
+    g.json["nodes"][0]["mesh"] = -1;
+    expectLoadError(load(g), "node 0: 'mesh' is -1, but it must not be negative");
+  }
+  {
+    // A hundred thousand bad fields give a few errors, not 100000.
+    Gltf g = skinnedTriangle();
+    g.json["scenes"][0]["nodes"] = Json::array();
+    for (int i = 0; i < 100000; ++i) g.json["scenes"][0]["nodes"].push_back(-1);
+    const SceneLoadResult loaded = load(g);
+    EXPECT_FALSE(loaded.document);
+    ASSERT_EQ(loaded.diagnostics.size(), 21u);
+    EXPECT_EQ(loaded.diagnostics.back().message, "test.gltf: and 99980 more fields like these");
+  }
+}
+
+TEST(BadInput, DataUrisAreCheckedBeforeTheyAreDecodedAndNeverEchoedWhole) {
+  {
+    Gltf g = skinnedTriangle();
+    Json j = g.withBuffer();
+    j["buffers"][0]["byteLength"] = g.bin.size() + 4;
+    expectLoadError(loadText(j.dump()),
+                    "buffer 0: its data: URI holds " + std::to_string(g.bin.size()) +
+                        " bytes, but its byteLength is " + std::to_string(g.bin.size() + 4));
+  }
+  {
+    // 10 MB of something that is not base64: one short line, not a 10 MB one.
+    Gltf g = skinnedTriangle();
+    Json j = g.withBuffer();
+    j["buffers"][0]["uri"] = "data:application/octet-stream;base64," + std::string(10000000, '!');
+    const SceneLoadResult loaded = loadText(j.dump());
+    expectLoadError(loaded, "buffer 0: its data: URI 'data:application/octet-stream;base64,!!!");
+    for (const Diagnostic& d : loaded.diagnostics) EXPECT_LT(d.message.size(), 200u) << d.message;
+    j["buffers"][0]["uri"] = "data:application/x-unknown;base64," + std::string(10000000, 'A');
+    const SceneLoadResult unknown = loadText(j.dump());
+    expectLoadError(unknown, "is not a data: URI glTF allows for a buffer");
+    for (const Diagnostic& d : unknown.diagnostics) EXPECT_LT(d.message.size(), 250u) << d.message;
+  }
+}
+
 TEST(BadInput, StructuralProblems) {
   {
     Gltf g = skinnedTriangle();

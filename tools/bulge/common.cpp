@@ -11,7 +11,16 @@ void printError(std::string_view message) {
 
 void printDiagnostics(std::string_view file, const std::vector<bulgekit::Diagnostic>& diagnostics) {
   for (const bulgekit::Diagnostic& d : diagnostics) {
-    std::cerr << bulgekit::formatDiagnostic(file, d) << '\n';
+    // A scene's diagnostics carry its name at the start of the message (docs/scenes.md), for
+    // callers that print the message alone; here the file is named once, in front.
+    const std::string prefix = std::string(file) + ": ";
+    if (d.line == 0 && d.message.size() > prefix.size() && d.message.rfind(prefix, 0) == 0) {
+      bulgekit::Diagnostic shown = d;
+      shown.message.erase(0, prefix.size());
+      std::cerr << bulgekit::formatDiagnostic(file, shown) << '\n';
+    } else {
+      std::cerr << bulgekit::formatDiagnostic(file, d) << '\n';
+    }
   }
 }
 
