@@ -69,11 +69,18 @@ struct SceneLoadResult {
 // .glb (chosen by the first four bytes, not the extension), then checks every
 // index, range and number the scene layer relies on and extracts the skinned
 // primitives, skins and animations. Never throws and never crashes on bad input.
+// `path` must be a regular file (symbolic links followed) of at most 4 GiB; a
+// FIFO or a device is an error at once. Every external buffer and image must
+// resolve, with symbolic links followed, to a regular file inside the scene's
+// folder or its project's root (docs/scenes.md, "Files a scene names"); no
+// other file is opened.
 [[nodiscard]] SceneLoadResult loadScene(const std::filesystem::path& path);
 
 // The same from bytes in memory (a fuzzer, a browser upload). `name` is used in
-// diagnostics. External buffers and images are looked up relative to
-// `base_dir`; when it is empty, an external buffer is an error (no file access).
+// diagnostics. External buffers and images are resolved under the same rules,
+// relative to `base_dir` and inside it or its project; when `base_dir` is
+// empty, an external buffer is an error and an external image is kept unread
+// (no file access).
 [[nodiscard]] SceneLoadResult loadSceneFromMemory(std::span<const std::uint8_t> bytes,
                                                   std::string_view name,
                                                   const std::filesystem::path& base_dir = {});
