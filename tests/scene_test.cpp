@@ -1206,6 +1206,58 @@ TEST(BadInput, FilesAndExternalBuffers) {
   EXPECT_EQ(skinnedPrimitives(*from_glb.document)[0].geometry.positions, kTrianglePositions);
 }
 
+// The rules of docs/scenes.md "Files a scene names", through loadScene (the resolver itself:
+// tests/scene_uri_test.cpp).
+TEST(BadInput, ExternalFilesAreReadOnlyUnderTheResolverRules) {
+  const fs::path dir = scratch("resolver_rules");
+  fs::create_directories(dir / "wire");
+  fs::create_directories(dir / "outside");
+  Gltf g = skinnedTriangle();
+  const std::string bin(g.bin.begin(), g.bin.end());
+  const auto scene_with = [&](const Json& buffers, const Json& images = Json()) {
+    Json j = g.json;
+    j["buffers"] = buffers;
+    if (!images.is_null()) j["images"] = images;
+    bulgekit::testing::writeText(dir / "wire" / "scene.gltf", j.dump());
+    return loadScene(dir / "wire" / "scene.gltf");
+  };
+  const std::string name = (dir / "wire" / "scene.gltf").string();
+  bulgekit::testing::writeText(dir / "outside" / "tri.bin", bin);
+  expectLoadError(
+      scene_with(Json::array({{{"byteLength", bin.size()}, {"uri", "../outside/tri.bin"}}})),
+      "buffer 0: uri '../outside/tri.bin' is refused: it leads outside the scene's folder", name);
+  // Percent-decoded as RFC 3986 says: '+' is a '+', %20 a space.
+  bulgekit::testing::writeText(dir / "wire" / "a+b.bin", bin);
+  bulgekit::testing::writeText(dir / "wire" / "a b.bin", bin);
+  const auto plus = scene_with(Json::array({{{"byteLength", bin.size()}, {"uri", "a+b.bin"}}}));
+  ASSERT_TRUE(plus.document) << allMessages(plus.diagnostics);
+  const auto space = scene_with(Json::array({{{"byteLength", bin.size()}, {"uri", "a%20b.bin"}}}));
+  ASSERT_TRUE(space.document) << allMessages(space.diagnostics);
+  // tinygltf would read both as "a b.bin": two different files under one name are an error.
+  expectLoadError(scene_with(Json::array({{{"byteLength", bin.size()}, {"uri", "a+b.bin"}},
+                                          {{"byteLength", bin.size()}, {"uri", "a%20b.bin"}}})),
+                  "buffer 1: uri 'a%20b.bin' names a different file than another buffer's uri",
+                  name);
+  // A file larger than byteLength is refused before it is read.
+  bulgekit::testing::writeText(dir / "wire" / "big.bin", bin + "more");
+  expectLoadError(scene_with(Json::array({{{"byteLength", bin.size()}, {"uri", "big.bin"}}})),
+                  "buffer 0: uri 'big.bin' is refused: the file is " +
+                      std::to_string(bin.size() + 4) + " bytes, more than the " +
+                      std::to_string(bin.size()) + " it may have",
+                  name);
+  // An image that names no file is a warning, and kept; one outside is an error.
+  const Json buffers = Json::array({{{"byteLength", bin.size()}, {"uri", "a+b.bin"}}});
+  const auto missing = scene_with(buffers, Json::array({{{"uri", "gone.png"}}}));
+  ASSERT_TRUE(missing.document) << allMessages(missing.diagnostics);
+  ASSERT_EQ(missing.diagnostics.size(), 1u) << allMessages(missing.diagnostics);
+  EXPECT_EQ(missing.diagnostics[0].severity, Severity::kWarning);
+  EXPECT_NE(missing.diagnostics[0].message.find("image 0: uri 'gone.png' names no file"),
+            std::string::npos)
+      << missing.diagnostics[0].message;
+  expectLoadError(scene_with(buffers, Json::array({{{"uri", "../outside/tri.bin"}}})),
+                  "image 0: uri '../outside/tri.bin' is refused: it leads outside", name);
+}
+
 // Random damage to a valid .glb: the reader may refuse it, never crash.
 RC_GTEST_PROP(BadInput, DamagedGlbNeverCrashes, ()) {
   static const std::vector<std::uint8_t> glb = skinnedTriangle().glb();
