@@ -6,14 +6,14 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
-#include <charconv>
 #include <cstdlib>
 #include <ctime>
 #include <system_error>
 
 #include <fmt/format.h>
+
+#include "posix_file.h"
 
 namespace bulgekit {
 
@@ -22,7 +22,6 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr mode_t kNewFileMode = 0666;  // narrowed by the umask, as any editor's new file is
-constexpr int kExitAfterTemporary = 75;
 
 std::string errnoText(int error) {
   return std::generic_category().message(error);
@@ -76,43 +75,6 @@ std::int64_t mtimeNanoseconds(const struct stat& st) {
   return static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
 }
 
-// The fault-injection test hook (docs/projects.md). Read at every save so that
-// a test can change it between calls; it is consulted only on the write path.
-struct Faults {
-  std::optional<std::uint64_t> write_fail_after;  // bytes of temporary files, over one save
-  bool fsync_fail = false;
-  bool readonly = false;
-  bool exit_after_temporary = false;
-};
-
-Faults faultsFromEnvironment() {
-  Faults faults;
-  const char* spec = std::getenv(std::string(kFaultEnvironment).c_str());
-  if (spec == nullptr) return faults;
-  std::string_view rest(spec);
-  while (!rest.empty()) {
-    const std::size_t comma = rest.find(',');
-    const std::string_view item = rest.substr(0, comma);
-    rest = comma == std::string_view::npos ? std::string_view() : rest.substr(comma + 1);
-    constexpr std::string_view kWriteFailAfter = "write_fail_after:";
-    if (item.starts_with(kWriteFailAfter)) {
-      std::uint64_t bytes = 0;
-      const std::string_view number = item.substr(kWriteFailAfter.size());
-      const auto [end, ec] = std::from_chars(number.data(), number.data() + number.size(), bytes);
-      if (ec == std::errc() && end == number.data() + number.size()) {
-        faults.write_fail_after = bytes;
-      }
-    } else if (item == "fsync_fail") {
-      faults.fsync_fail = true;
-    } else if (item == "readonly") {
-      faults.readonly = true;
-    } else if (item == "exit_after_temp") {
-      faults.exit_after_temporary = true;
-    }
-  }
-  return faults;
-}
-
 class UniqueFd {
  public:
   UniqueFd() = default;
@@ -159,19 +121,36 @@ struct Target {
   fs::path file;
   fs::path dir;
   std::string name;
+  std::string error;  // a link that is not followed (posix::resolveWriteTarget)
 
   [[nodiscard]] fs::path lock() const { return dir / fmt::format(".{}.lock", name); }
   [[nodiscard]] fs::path backup() const { return dir / fmt::format("{}.bak", name); }
 };
 
 Target targetOf(const fs::path& path) {
-  fs::path file = absoluteNormal(path);
-  std::error_code ec;
-  if (fs::is_symlink(file, ec)) {
-    fs::path real = fs::weakly_canonical(file, ec);
-    if (!ec) file = real;
+  posix::WriteTarget resolved = posix::resolveWriteTarget(absoluteNormal(path));
+  fs::path file = std::move(resolved.file);
+  fs::path dir = file.parent_path();
+  std::string name = file.filename().string();
+  return Target{std::move(file), std::move(dir), std::move(name), std::move(resolved.error)};
+}
+
+// Checked before any lock is taken or any file made beside the target: a
+// catalogue that is a FIFO, a device or a folder (or a link to one) is refused
+// at once, so nothing waits on it and nothing appears beside a device.
+std::optional<ProjectError> refuseUnusable(const Target& target) {
+  if (!target.error.empty()) return ProjectError{target.error, EPERM};
+  const posix::PathKind kind = posix::pathKind(target.file);
+  if (!kind.error.empty()) return ProjectError{kind.error, kind.error_number};
+  if (kind.exists && !kind.regular) {
+    const std::string why =
+        S_ISDIR(kind.status.st_mode)
+            ? std::string("it is a folder")
+            : fmt::format("it is {}, not a regular file", posix::fileKind(kind.status.st_mode));
+    return ProjectError{fmt::format("cannot use {} as a catalogue: {}", quoted(target.file), why),
+                        0};
   }
-  return Target{file, file.parent_path(), file.filename().string()};
+  return std::nullopt;
 }
 
 // An exclusive flock on the lock file beside the catalogue. The lock file is
@@ -181,14 +160,23 @@ class FileLock {
   // Fails only when no lock file can be opened at all; an existing lock file in
   // a read-only folder is locked through a read-only descriptor.
   [[nodiscard]] std::optional<ProjectError> acquire(const fs::path& lock_path) {
-    fd_ = UniqueFd(openRetrying(lock_path.c_str(), O_RDWR | O_CREAT, kNewFileMode));
+    // The lock file is ours: never opened through a link, never a FIFO or a device.
+    constexpr int kOwn = O_NOFOLLOW | O_NONBLOCK | O_NOCTTY;
+    fd_ = UniqueFd(openRetrying(lock_path.c_str(), O_RDWR | O_CREAT | kOwn, kNewFileMode));
     if (!fd_.valid()) {
       const int create_error = errno;
-      fd_ = UniqueFd(openRetrying(lock_path.c_str(), O_RDONLY));
+      fd_ = UniqueFd(openRetrying(lock_path.c_str(), O_RDONLY | kOwn));
       if (!fd_.valid()) {
         return systemError(fmt::format("cannot create the lock file {}", quoted(lock_path)),
-                           create_error);
+                           create_error == ELOOP || errno == ELOOP ? ELOOP : create_error);
       }
+    }
+    struct stat st {};
+    if (::fstat(fd_.get(), &st) != 0 || !S_ISREG(st.st_mode)) {
+      fd_ = UniqueFd();
+      return ProjectError{
+          fmt::format("cannot use the lock file {}: it is not a regular file", quoted(lock_path)),
+          0};
     }
     while (::flock(fd_.get(), LOCK_EX) != 0) {
       if (errno != EINTR) {
@@ -212,34 +200,17 @@ struct FileBytes {
   struct stat st {};
 };
 
-FileBytes readBytes(const fs::path& path) {
+FileBytes readBytes(const fs::path& path, std::uint64_t max_bytes = posix::kMaxCatalogueBytes,
+                    posix::Links links = posix::Links::kFollow) {
   FileBytes out;
-  UniqueFd fd(openRetrying(path.c_str(), O_RDONLY));
-  if (!fd.valid()) {
-    if (errno != ENOENT)
-      out.error = systemError(fmt::format("cannot read {}", quoted(path)), errno);
-    return out;
-  }
-  if (::fstat(fd.get(), &out.st) != 0) {
-    out.error = systemError(fmt::format("cannot read {}", quoted(path)), errno);
-    return out;
-  }
-  if (S_ISDIR(out.st.st_mode)) {
-    out.error = systemError(fmt::format("cannot read {}", quoted(path)), EISDIR);
+  posix::RegularFileRead read = posix::readRegularFile(path, max_bytes, links);
+  if (!read.contents) {
+    if (read.error_number != ENOENT) out.error = ProjectError{read.error, read.error_number};
     return out;
   }
   out.exists = true;
-  char buffer[65536];
-  for (;;) {
-    const ssize_t got = ::read(fd.get(), buffer, sizeof buffer);
-    if (got < 0) {
-      if (errno == EINTR) continue;
-      out.error = systemError(fmt::format("cannot read {}", quoted(path)), errno);
-      return out;
-    }
-    if (got == 0) break;
-    out.bytes.append(buffer, static_cast<std::size_t>(got));
-  }
+  out.bytes = std::move(*read.contents);
+  out.st = read.status;
   return out;
 }
 
@@ -255,96 +226,9 @@ bool sameContent(const LoadedState& a, const LoadedState& b) {
   return a.exists == b.exists && a.size == b.size && a.hash == b.hash;
 }
 
-std::string temporaryName(const std::string& name) {
-  static std::atomic<unsigned> counter{0};
-  return fmt::format(".{}.tmp.{}.{}", name, ::getpid(), ++counter);
-}
-
-bool allDigits(std::string_view text) {
-  return !text.empty() && text.find_first_not_of("0123456789") == std::string_view::npos;
-}
-
-// Ours: `.NAME.tmp.PID.N` (this file) and `.NAME.tmp.PID` (bulgekit/file_io.h).
-// Anything else in the folder was never ours and is left alone.
-bool isOurTemporary(std::string_view file_name, const std::string& name) {
-  const std::string prefix = fmt::format(".{}.tmp.", name);
-  if (!file_name.starts_with(prefix)) return false;
-  std::string_view rest = file_name.substr(prefix.size());
-  const std::size_t dot = rest.find('.');
-  if (dot == std::string_view::npos) return allDigits(rest);
-  return allDigits(rest.substr(0, dot)) && allDigits(rest.substr(dot + 1));
-}
-
-// Only under the lock: a temporary file of a save in progress elsewhere would
-// otherwise be removed from under it.
-std::vector<fs::path> removeLeftoverTemporaries(const Target& target) {
-  std::vector<fs::path> removed;
-  std::error_code ec;
-  for (fs::directory_iterator it(target.dir, ec), end; !ec && it != end; it.increment(ec)) {
-    const fs::path& entry = it->path();
-    if (!isOurTemporary(entry.filename().string(), target.name)) continue;
-    std::error_code type_ec;
-    if (!it->is_regular_file(type_ec)) continue;
-    if (::unlink(entry.c_str()) == 0) removed.push_back(entry);
-  }
-  return removed;
-}
-
-// Writes `bytes` to a new temporary file in `target.dir` and flushes it to disk.
-// `budget` is what the write_fail_after fault still allows over this save.
-struct Temporary {
-  std::optional<ProjectError> error;
-  fs::path path;
-};
-
-// `mode_of`, when given, is the file whose permissions the new one keeps.
-Temporary writeTemporary(const Target& target, std::string_view bytes, const struct stat* mode_of,
-                         const Faults& faults, std::optional<std::uint64_t>& budget) {
-  Temporary out;
-  out.path = target.dir / temporaryName(target.name);
-  auto fail = [&](int error) {
-    out.error = systemError(fmt::format("cannot write {}", quoted(out.path)), error);
-    ::unlink(out.path.c_str());
-    return out;
-  };
-  if (faults.readonly) {
-    out.error = systemError(fmt::format("cannot create {}", quoted(out.path)), EROFS);
-    return out;
-  }
-  UniqueFd fd(openRetrying(out.path.c_str(), O_WRONLY | O_CREAT | O_EXCL, kNewFileMode));
-  if (!fd.valid()) {
-    out.error = systemError(fmt::format("cannot create {}", quoted(out.path)), errno);
-    return out;
-  }
-  if (mode_of && ::fchmod(fd.get(), mode_of->st_mode & 07777) != 0) return fail(errno);
-  while (!bytes.empty()) {
-    std::size_t chunk = bytes.size();
-    if (budget) {
-      if (*budget == 0) return fail(ENOSPC);
-      chunk = static_cast<std::size_t>(std::min<std::uint64_t>(chunk, *budget));
-    }
-    const ssize_t written = ::write(fd.get(), bytes.data(), chunk);
-    if (written < 0) {
-      if (errno == EINTR) continue;
-      return fail(errno);
-    }
-    // A write that makes no progress would loop for ever; a full disk is the likely cause.
-    if (written == 0) return fail(ENOSPC);
-    bytes.remove_prefix(static_cast<std::size_t>(written));
-    if (budget) *budget -= static_cast<std::uint64_t>(written);
-  }
-  if (faults.fsync_fail) return fail(EIO);
-  if (::fsync(fd.get()) != 0) return fail(errno);
-  if (const int error = fd.close(); error != 0) return fail(error);
-  return out;
-}
-
-std::optional<int> fsyncFolder(const fs::path& dir) {
-  UniqueFd fd(openRetrying(dir.c_str(), O_RDONLY | O_DIRECTORY));
-  if (!fd.valid()) return errno;
-  // Some file systems cannot flush a folder; the rename is then as durable as they allow.
-  if (::fsync(fd.get()) != 0 && errno != EINVAL) return errno;
-  return std::nullopt;
+std::optional<ProjectError> writeError(const posix::WriteResult& written) {
+  if (written.ok()) return std::nullopt;
+  return ProjectError{written.detail, written.error_number};
 }
 
 std::string errlogLine(const CatalogueFile& file, std::string message) {
@@ -354,27 +238,18 @@ std::string errlogLine(const CatalogueFile& file, std::string message) {
   return formatDiagnostic(file.display_name, note);
 }
 
-// Installs the default catalogue where none is. link() rather than rename()
-// so that a catalogue that appeared meanwhile (a lock-less loader in a folder
-// whose lock file cannot be made) is never overwritten.
+// Installs the default catalogue where none is, never replacing a catalogue
+// that appeared meanwhile (a lock-less loader in a folder whose lock file
+// cannot be made).
 std::optional<ProjectError> installDefault(const Target& target) {
-  const Faults faults = faultsFromEnvironment();
-  std::optional<std::uint64_t> budget = faults.write_fail_after;
-  const Temporary temporary =
-      writeTemporary(target, defaultCatalogueText(), nullptr, faults, budget);
-  if (temporary.error) {
+  posix::AtomicWrite write;
+  write.bytes = defaultCatalogueText();
+  write.replace = false;
+  if (auto error = writeError(posix::writeFileAtomically(target.file, write))) {
     return ProjectError{fmt::format("cannot install the default catalogue at {}: {}",
-                                    quoted(target.file), temporary.error->message),
-                        temporary.error->error_number};
+                                    quoted(target.file), error->message),
+                        error->error_number};
   }
-  const int linked = ::link(temporary.path.c_str(), target.file.c_str());
-  const int link_error = linked == 0 ? 0 : errno;
-  ::unlink(temporary.path.c_str());
-  if (link_error != 0 && link_error != EEXIST) {
-    return systemError(
-        fmt::format("cannot install the default catalogue at {}", quoted(target.file)), link_error);
-  }
-  (void)fsyncFolder(target.dir);
   return std::nullopt;
 }
 
@@ -382,7 +257,7 @@ LoadResult loadAt(const CatalogueFile& file, const Target& target, bool locked) 
   LoadResult result;
   std::vector<std::string> log;
   if (locked) {
-    result.removed_temporaries = removeLeftoverTemporaries(target);
+    result.removed_temporaries = posix::removeLeftoverTemporaries(target.dir, target.name);
     for (const fs::path& removed : result.removed_temporaries) {
       log.push_back(errlogLine(file, fmt::format("removed {}, left over from an interrupted save",
                                                  removed.filename().string())));
@@ -435,55 +310,27 @@ SaveResult saveAt(const CatalogueFile& file, const Target& target, const Catalog
                                  file.display_name)});
   }
 
-  const Faults faults = faultsFromEnvironment();
-  std::optional<std::uint64_t> budget = faults.write_fail_after;
-  const struct stat* mode = current.exists ? &current.st : nullptr;
+  posix::WriteResult written;
   auto unchanged = [&](const ProjectError& cause) {
-    const std::string kept =
-        current.exists ? "the old file and its .bak are unchanged" : "nothing was written";
+    // A failed final rename leaves the old file, with a .bak that now equals it.
+    const std::string kept = !current.exists          ? "nothing was written"
+                             : written.backup_written ? "the old file is unchanged"
+                                                      : "the old file and its .bak are unchanged";
     return ProjectError{
         fmt::format("cannot save {}: {}; {}", quoted(target.file), cause.message, kept),
         cause.error_number};
   };
 
   const std::string text = writeCatalogue(catalogue);
-  const Temporary temporary = writeTemporary(target, text, mode, faults, budget);
-  if (temporary.error) return failWith(SaveStatus::kFailed, unchanged(*temporary.error));
-  if (faults.exit_after_temporary) ::_exit(kExitAfterTemporary);
-
+  posix::AtomicWrite write;
+  write.bytes = text;
   if (current.exists) {
-    const Temporary backup = writeTemporary(target, current.bytes, mode, faults, budget);
-    if (backup.error) {
-      ::unlink(temporary.path.c_str());
-      return failWith(SaveStatus::kFailed, unchanged(*backup.error));
-    }
-    if (::rename(backup.path.c_str(), target.backup().c_str()) != 0) {
-      const int error = errno;
-      ::unlink(backup.path.c_str());
-      ::unlink(temporary.path.c_str());
-      return failWith(
-          SaveStatus::kFailed,
-          unchanged(systemError(
-              fmt::format("cannot rename {} to {}", quoted(backup.path), quoted(target.backup())),
-              error)));
-    }
+    write.backup_path = target.backup();
+    write.backup_bytes = current.bytes;
   }
-  if (::rename(temporary.path.c_str(), target.file.c_str()) != 0) {
-    const int error = errno;
-    ::unlink(temporary.path.c_str());
-    // The .bak already holds the current content here, which the file still has too.
-    return failWith(
-        SaveStatus::kFailed,
-        ProjectError{fmt::format("cannot save {}: cannot rename {} over it: {}; the "
-                                 "old file is unchanged",
-                                 quoted(target.file), quoted(temporary.path), errnoText(error)),
-                     error});
-  }
-  if (auto error = fsyncFolder(target.dir)) {
-    result.warnings.push_back(fmt::format("saved {}, but flushing the folder {} failed: {}",
-                                          quoted(target.file), quoted(target.dir),
-                                          errnoText(*error)));
-  }
+  written = posix::writeFileAtomically(target.file, write);
+  if (auto error = writeError(written)) return failWith(SaveStatus::kFailed, unchanged(*error));
+  result.warnings = std::move(written.warnings);
 
   result.status = SaveStatus::kSaved;
   result.state = contentState(text);
@@ -624,6 +471,10 @@ InitResult initProject(const fs::path& dir) {
   }
   const CatalogueFile file = projectCatalogue(result.project);
   const Target target = targetOf(file.path);
+  if (auto error = refuseUnusable(target)) {
+    result.error = std::move(error);
+    return result;
+  }
   // Looked at before locking, so that an existing project in a read-only folder inits fine.
   FileBytes existing = readBytes(target.file);
   if (!existing.error && existing.exists) return result;
@@ -659,12 +510,17 @@ LoadedState contentState(std::string_view bytes) {
 
 LoadResult loadCatalogue(const CatalogueFile& file) {
   const Target target = targetOf(file.path);
+  if (auto error = refuseUnusable(target)) {
+    LoadResult result;
+    result.error = std::move(error);
+    return result;
+  }
   // Saves replace the file by a rename, so a plain read needs no lock; the lock
   // (and its file) is taken only when there is something to clean or install.
   bool leftovers = false;
   std::error_code ec;
   for (fs::directory_iterator it(target.dir, ec), end; !ec && it != end; it.increment(ec)) {
-    if (isOurTemporary(it->path().filename().string(), target.name)) leftovers = true;
+    if (posix::isTemporaryName(it->path().filename().string(), target.name)) leftovers = true;
   }
   const bool missing = !fs::exists(target.file, ec) && !ec;
   if (!leftovers && !(missing && file.install_default)) return loadAt(file, target, false);
@@ -679,7 +535,9 @@ SaveResult saveCatalogue(const CatalogueFile& file, const Catalogue& catalogue,
                          const LoadedState& expected) {
   const Target target = targetOf(file.path);
   FileLock lock;
-  if (auto error = lock.acquire(target.lock())) {
+  std::optional<ProjectError> error = refuseUnusable(target);
+  if (!error) error = lock.acquire(target.lock());
+  if (error) {
     SaveResult result;
     result.status = SaveStatus::kFailed;
     result.error = ProjectError{fmt::format("cannot save {}: {}; the old file is unchanged",
@@ -700,7 +558,9 @@ EditResult editCatalogue(const CatalogueFile& file,
   EditResult result;
   const Target target = targetOf(file.path);
   FileLock lock;
-  if (auto error = lock.acquire(target.lock())) {
+  std::optional<ProjectError> error = refuseUnusable(target);
+  if (!error) error = lock.acquire(target.lock());
+  if (error) {
     result.status = EditStatus::kFailed;
     result.message =
         fmt::format("cannot edit {}: {}; nothing was changed", quoted(target.file), error->message);
@@ -765,14 +625,44 @@ std::string errlogTimestamp() {
   return std::string(buffer, length);
 }
 
+namespace {
+
+// The errlog is bulgekit's own file: it is opened with O_NOFOLLOW, so a link
+// planted at its name is refused rather than followed (docs/projects.md), and it
+// must be a regular file. O_NONBLOCK: a FIFO there never blocks the open.
+constexpr int kOwnFile = O_NOFOLLOW | O_NONBLOCK | O_NOCTTY;
+
+std::optional<ProjectError> ownFileError(const fs::path& path, std::string_view what, int error) {
+  if (error == ELOOP) {
+    return ProjectError{fmt::format("cannot {} {}: it is a symbolic link, and the errlog is "
+                                    "bulgekit's own file, never written through one",
+                                    what, quoted(path)),
+                        ELOOP};
+  }
+  return systemError(fmt::format("cannot {} {}", what, quoted(path)), error);
+}
+
+std::optional<ProjectError> notRegularError(const fs::path& path, std::string_view what, int fd) {
+  struct stat st {};
+  if (::fstat(fd, &st) != 0)
+    return systemError(fmt::format("cannot {} {}", what, quoted(path)), errno);
+  if (S_ISREG(st.st_mode)) return std::nullopt;
+  return ProjectError{fmt::format("cannot {} {}: it is {}, not a regular file", what, quoted(path),
+                                  posix::fileKind(st.st_mode)),
+                      0};
+}
+
+}  // namespace
+
 std::optional<ProjectError> appendErrlog(const fs::path& errlog,
                                          const std::vector<std::string>& lines) {
   if (lines.empty()) return std::nullopt;
   const std::string time = errlogTimestamp();
   std::string buffer;
   for (const std::string& line : lines) buffer += fmt::format("{} {}\n", time, line);
-  UniqueFd fd(openRetrying(errlog.c_str(), O_WRONLY | O_CREAT | O_APPEND, kNewFileMode));
-  if (!fd.valid()) return systemError(fmt::format("cannot append to {}", quoted(errlog)), errno);
+  UniqueFd fd(openRetrying(errlog.c_str(), O_WRONLY | O_CREAT | O_APPEND | kOwnFile, kNewFileMode));
+  if (!fd.valid()) return ownFileError(errlog, "append to", errno);
+  if (auto error = notRegularError(errlog, "append to", fd.get())) return error;
   std::string_view rest(buffer);
   while (!rest.empty()) {
     const ssize_t written = ::write(fd.get(), rest.data(), rest.size());
@@ -791,7 +681,7 @@ std::optional<ProjectError> appendErrlog(const fs::path& errlog,
 
 ErrlogLines readErrlog(const fs::path& errlog, std::optional<std::size_t> tail) {
   ErrlogLines result;
-  FileBytes file = readBytes(errlog);
+  FileBytes file = readBytes(errlog, posix::kMaxErrlogBytes, posix::Links::kRefuse);
   if (file.error) {
     result.error = std::move(file.error);
     return result;
@@ -811,8 +701,13 @@ ErrlogLines readErrlog(const fs::path& errlog, std::optional<std::size_t> tail) 
 
 std::optional<ProjectError> clearErrlog(const fs::path& errlog) {
   // Truncating in place keeps the inode, so a concurrent O_APPEND writer lands in the new file.
-  UniqueFd fd(openRetrying(errlog.c_str(), O_WRONLY | O_CREAT | O_TRUNC, kNewFileMode));
-  if (!fd.valid()) return systemError(fmt::format("cannot clear {}", quoted(errlog)), errno);
+  // O_TRUNC is left to ftruncate, after the type check: a device is never truncated.
+  UniqueFd fd(openRetrying(errlog.c_str(), O_WRONLY | O_CREAT | kOwnFile, kNewFileMode));
+  if (!fd.valid()) return ownFileError(errlog, "clear", errno);
+  if (auto error = notRegularError(errlog, "clear", fd.get())) return error;
+  if (::ftruncate(fd.get(), 0) != 0) {
+    return systemError(fmt::format("cannot clear {}", quoted(errlog)), errno);
+  }
   if (const int error = fd.close(); error != 0) {
     return systemError(fmt::format("cannot clear {}", quoted(errlog)), error);
   }

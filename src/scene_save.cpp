@@ -1,16 +1,10 @@
 // The scene layer: writing glTF and GLB (bulgekit/scene.h, saveScene).
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
-#include <cerrno>
-#include <cstring>
 #include <fstream>
 #include <sstream>
 
 #include "bulgekit/scene.h"
+#include "posix_file.h"
 #include "scene_impl.h"
 
 namespace bulgekit {
@@ -323,57 +317,11 @@ std::optional<std::string> encodeBytes(const SceneDocument::Impl& impl, bool bin
 
 std::optional<std::string> writeFileAtomically(const std::filesystem::path& path, const void* data,
                                                std::size_t size) {
-  static std::atomic<unsigned> counter{0};
-  std::filesystem::path dir = path.parent_path();
-  if (dir.empty()) dir = ".";
-  std::string temp_name = ".";
-  temp_name += path.filename().string();
-  temp_name += ".tmp-";
-  temp_name += std::to_string(::getpid());
-  temp_name += '-';
-  temp_name += std::to_string(counter++);
-  const std::filesystem::path temp = dir / temp_name;
-  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-  if (fd < 0)
-    return "cannot create a temporary file beside it: " + std::string(std::strerror(errno));
-  const auto fail = [&](const std::string& what) {
-    const std::string message = what + ": " + std::strerror(errno);
-    ::close(fd);
-    ::unlink(temp.c_str());
-    return message;
-  };
-  const auto* p = static_cast<const char*>(data);
-  std::size_t left = size;
-  while (left > 0) {
-    const ssize_t written = ::write(fd, p, left);
-    if (written < 0) {
-      if (errno == EINTR) continue;
-      return fail("cannot write");
-    }
-    p += written;
-    left -= static_cast<std::size_t>(written);
-  }
-  // Keep the permissions of the file being replaced.
-  struct stat st {};
-  if (::stat(path.c_str(), &st) == 0) (void)::fchmod(fd, st.st_mode & 07777);
-  if (::fsync(fd) != 0) return fail("cannot flush");
-  if (::close(fd) != 0) {
-    const std::string message = std::string("cannot close: ") + std::strerror(errno);
-    ::unlink(temp.c_str());
-    return message;
-  }
-  if (::rename(temp.c_str(), path.c_str()) != 0) {
-    const std::string message =
-        std::string("cannot rename the temporary file over it: ") + std::strerror(errno);
-    ::unlink(temp.c_str());
-    return message;
-  }
-  // So that the rename itself survives a crash.
-  if (const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC); dfd >= 0) {
-    (void)::fsync(dfd);
-    ::close(dfd);
-  }
-  return std::nullopt;
+  posix::AtomicWrite write;
+  write.bytes = std::string_view(static_cast<const char*>(data), size);
+  posix::WriteResult written = posix::writeFileAtomically(path, write);
+  if (written.ok()) return std::nullopt;
+  return std::move(written.detail);
 }
 
 int appendBufferView(SceneDocument::Impl& impl, const void* data, std::size_t size, int target) {

@@ -1,9 +1,10 @@
 // bulgekit/file_io.h: the few file operations every layer above the format shares.
 //
 // Reading returns the bytes or a message naming the path and the system's
-// reason. Writing is atomic: a temporary file beside the target is written,
+// reason; only regular files are read (docs/security.md). Writing is atomic: a
+// temporary file with an unpredictable name beside the target is written,
 // flushed and renamed over it, so a reader never sees half a file and a failed
-// write leaves the old file as it was.
+// write leaves the old file as it was (docs/projects.md, "One atomic writer").
 #pragma once
 
 #include <optional>
@@ -17,12 +18,19 @@ struct FileRead {
   std::string error;                    // "cannot read 'PATH': REASON" on failure
 };
 
-// Reads a whole file, or standard input when `path` is "-".
+// Reads a whole file, or standard input when `path` is "-". A path that is not a
+// regular file after following symbolic links (a FIFO, a device, a socket, a
+// folder) is refused at once, without blocking, as is a file larger than 4 GiB.
 [[nodiscard]] FileRead readFile(const std::string& path);
 
-// Writes `contents` to `path` atomically. When `backup_path` is not empty and
-// `path` exists, its previous contents are kept there first (also atomically).
-// Returns an empty string on success, otherwise a message naming the path.
+// Writes `contents` to `path` atomically, keeping the mode of the file it
+// replaces (a new file gets 0666 narrowed by the umask). A symbolic link at
+// `path` is followed, and the file it points to is replaced; a `path` that is
+// not a regular file (a device, a FIFO, a folder) is refused, never replaced.
+// When `backup_path` is not empty and `path` exists, its previous contents are
+// kept there first (also atomically); `PATH.bak` of a linked file is kept beside
+// the file the link points to. Returns an empty string on success, otherwise a
+// message naming the path.
 [[nodiscard]] std::string writeFileAtomically(const std::string& path, std::string_view contents,
                                               const std::string& backup_path = {});
 
