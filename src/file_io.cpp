@@ -1,5 +1,6 @@
 #include "bulgekit/file_io.h"
 
+#include <cerrno>
 #include <iostream>
 #include <iterator>
 
@@ -39,6 +40,15 @@ std::string writeFileAtomically(const std::string& path, std::string_view conten
     }
   }
   return posix::writeFileAtomically(path, write).error;
+}
+
+std::string keepBackup(const std::string& path, const std::string& backup_path) {
+  posix::RegularFileRead read = posix::readRegularFile(path, posix::kMaxFileBytes);
+  if (!read.contents) return read.error_number == ENOENT ? std::string() : read.error;
+  posix::AtomicWrite write;
+  write.bytes = *read.contents;
+  write.mode_from = std::filesystem::path(path);
+  return posix::writeFileAtomically(backup_path, write).error;
 }
 
 }  // namespace bulgekit

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cctype>
-#include <fstream>
 #include <iterator>
 #include <set>
 #include <utility>
@@ -11,6 +10,7 @@
 
 #include "bulgekit/editing.h"
 #include "bulgekit/scene.h"
+#include "posix_file.h"
 
 namespace bulgekit {
 
@@ -96,12 +96,9 @@ std::vector<fs::path> sceneFiles(const fs::path& dir) {
   return files;
 }
 
+// Never blocks on a FIFO, never reads a device (docs/security.md).
 std::optional<std::string> readBytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) return std::nullopt;
-  return bytes;
+  return posix::readRegularFile(path, posix::kMaxFileBytes).contents;
 }
 
 Diagnostic sceneError(std::string message) {

@@ -476,6 +476,14 @@ WriteResult writeFileAtomically(const fs::path& path, const AtomicWrite& write) 
   const Faults faults = faultsFromEnvironment();
   std::optional<std::uint64_t> budget = faults.write_fail_after;
   const struct stat* previous = existing.exists ? &existing.status : nullptr;
+  struct stat model {};
+  if (write.mode_from) {
+    if (::stat(write.mode_from->c_str(), &model) != 0) {
+      return fail(fmt::format("cannot look at {}: {}", quoted(*write.mode_from), errnoText(errno)),
+                  errno);
+    }
+    previous = &model;
+  }
 
   Temporary temporary = createTemporary(target, previous, write.new_file_mode, faults);
   if (!temporary.ok()) return fail(temporary.detail, temporary.error_number);

@@ -100,8 +100,11 @@ struct AtomicWrite {
   // appeared meanwhile); WriteResult::created says whether it was.
   bool replace = true;
   // The mode of a new file; std::nullopt is 0666 narrowed by the umask. An existing target's
-  // mode is always kept.
+  // mode is kept.
   std::optional<mode_t> new_file_mode = std::nullopt;
+  // When set, the written file (and the backup) get this file's mode, and as root its owner,
+  // whether or not the target exists: a copy such as SCENE.bak is never more readable than SCENE.
+  std::optional<std::filesystem::path> mode_from = std::nullopt;
 };
 
 struct WriteResult {

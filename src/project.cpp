@@ -642,6 +642,17 @@ std::optional<ProjectError> ownFileError(const fs::path& path, std::string_view 
   return systemError(fmt::format("cannot {} {}", what, quoted(path)), error);
 }
 
+// Looked at before opening, so that nothing is opened that is not a regular file of ours.
+std::optional<ProjectError> refuseOwnFile(const fs::path& path, std::string_view what) {
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) != 0) return std::nullopt;  // missing: created; else open says
+  if (S_ISLNK(st.st_mode)) return ownFileError(path, what, ELOOP);
+  if (S_ISREG(st.st_mode)) return std::nullopt;
+  return ProjectError{fmt::format("cannot {} {}: it is {}, not a regular file", what, quoted(path),
+                                  posix::fileKind(st.st_mode)),
+                      0};
+}
+
 std::optional<ProjectError> notRegularError(const fs::path& path, std::string_view what, int fd) {
   struct stat st {};
   if (::fstat(fd, &st) != 0)
@@ -660,6 +671,7 @@ std::optional<ProjectError> appendErrlog(const fs::path& errlog,
   const std::string time = errlogTimestamp();
   std::string buffer;
   for (const std::string& line : lines) buffer += fmt::format("{} {}\n", time, line);
+  if (auto error = refuseOwnFile(errlog, "append to")) return error;
   UniqueFd fd(openRetrying(errlog.c_str(), O_WRONLY | O_CREAT | O_APPEND | kOwnFile, kNewFileMode));
   if (!fd.valid()) return ownFileError(errlog, "append to", errno);
   if (auto error = notRegularError(errlog, "append to", fd.get())) return error;
@@ -702,6 +714,7 @@ ErrlogLines readErrlog(const fs::path& errlog, std::optional<std::size_t> tail) 
 std::optional<ProjectError> clearErrlog(const fs::path& errlog) {
   // Truncating in place keeps the inode, so a concurrent O_APPEND writer lands in the new file.
   // O_TRUNC is left to ftruncate, after the type check: a device is never truncated.
+  if (auto error = refuseOwnFile(errlog, "clear")) return error;
   UniqueFd fd(openRetrying(errlog.c_str(), O_WRONLY | O_CREAT | kOwnFile, kNewFileMode));
   if (!fd.valid()) return ownFileError(errlog, "clear", errno);
   if (auto error = notRegularError(errlog, "clear", fd.get())) return error;

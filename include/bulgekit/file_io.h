@@ -34,4 +34,10 @@ struct FileRead {
 [[nodiscard]] std::string writeFileAtomically(const std::string& path, std::string_view contents,
                                               const std::string& backup_path = {});
 
+// Keeps a copy of the file at `path` as `backup_path`, written atomically with
+// the mode of `path` (and, as root, its owner), so that a backup is never more
+// readable than its original. Returns an empty string when done or when `path`
+// does not exist, otherwise a message naming the path.
+[[nodiscard]] std::string keepBackup(const std::string& path, const std::string& backup_path);
+
 }  // namespace bulgekit

@@ -30,13 +30,9 @@ std::optional<ProjectCatalogue> loadCatalogueForScene(const ProjectOptions& opti
 }
 
 bool saveSceneKeepingBackup(const bulgekit::SceneDocument& document, const std::string& path) {
-  bulgekit::FileRead previous = bulgekit::readFile(path);
-  if (previous.contents) {
-    if (std::string error = bulgekit::writeFileAtomically(path + ".bak", *previous.contents);
-        !error.empty()) {
-      printError(error);
-      return false;
-    }
+  if (std::string error = bulgekit::keepBackup(path, path + ".bak"); !error.empty()) {
+    printError(error);
+    return false;
   }
   if (std::optional<bulgekit::Diagnostic> error = bulgekit::saveScene(document, path)) {
     printError(error->message);
