@@ -14,7 +14,7 @@ FileRead readFile(const std::string& path) {
     result.contents = std::string(std::istreambuf_iterator<char>(std::cin), {});
     return result;
   }
-  posix::RegularFileRead read = posix::readRegularFile(path, posix::kMaxFileBytes);
+  posix::RegularFileRead read = posix::readRegularFile(path, posix::kMaxCatalogueBytes);
   result.contents = std::move(read.contents);
   result.error = std::move(read.error);
   return result;

@@ -27,7 +27,8 @@ namespace bulgekit::posix {
 inline constexpr std::uint64_t kMaxCatalogueBytes = std::uint64_t{1} << 30;
 // The largest errlog read by `bulge errlog` (docs/projects.md).
 inline constexpr std::uint64_t kMaxErrlogBytes = std::uint64_t{1} << 30;
-// The largest file readFile() of bulgekit/file_io.h reads: the size limit of a .glb.
+// The largest other file read whole (keepBackup() of bulgekit/file_io.h, scenes compared by
+// merge): the size limit of a .glb.
 inline constexpr std::uint64_t kMaxFileBytes = std::uint64_t{4} << 30;
 
 struct RegularFileRead {

@@ -20,7 +20,8 @@ struct FileRead {
 
 // Reads a whole file, or standard input when `path` is "-". A path that is not a
 // regular file after following symbolic links (a FIFO, a device, a socket, a
-// folder) is refused at once, without blocking, as is a file larger than 4 GiB.
+// folder) is refused at once, without blocking, as is a file larger than 1 GiB
+// (the catalogue cap of docs/projects.md: every caller reads a catalogue).
 [[nodiscard]] FileRead readFile(const std::string& path);
 
 // Writes `contents` to `path` atomically, keeping the mode of the file it
