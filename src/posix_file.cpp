@@ -511,10 +511,15 @@ WriteResult writeFileAtomically(const fs::path& path, const AtomicWrite& write) 
   if (auto failed = commit(temporary, target, write.replace, result.created)) {
     return fail(failed->first, failed->second);
   }
-  if (auto error = fsyncFolder(target.parent_path())) {
-    result.warnings.push_back(fmt::format("wrote {}, but flushing the folder {} failed: {}",
-                                          quoted(target), quoted(target.parent_path()),
-                                          errnoText(*error)));
+  std::vector<fs::path> folders = {target.parent_path()};
+  if (backup && backup->file.parent_path() != target.parent_path()) {
+    folders.push_back(backup->file.parent_path());
+  }
+  for (const fs::path& folder : folders) {
+    if (auto error = fsyncFolder(folder)) {
+      result.warnings.push_back(fmt::format("wrote {}, but flushing the folder {} failed: {}",
+                                            quoted(target), quoted(folder), errnoText(*error)));
+    }
   }
   return result;
 }

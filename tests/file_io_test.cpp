@@ -6,6 +6,7 @@
 #include <sys/file.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -238,9 +239,22 @@ TEST_F(FileIoTest, ReplacingKeepsModeAndOwnerAndANewFileFollowsTheUmask) {
   EXPECT_EQ(readText(dir / "copy.bak"), "new\n");
 }
 
+// As root, a null device node of our own, so that a regression replaces only it, never the
+// system's /dev/null; otherwise /dev/null itself, which a non-root user cannot replace.
+fs::path nullDevice(const fs::path& dir) {
+  if (::geteuid() != 0) return "/dev/null";
+  fs::create_directories(dir / "dev");
+  const fs::path node = dir / "dev" / "null";
+  EXPECT_EQ(::mknod(node.c_str(), S_IFCHR | 0666, ::makedev(1, 3)), 0);
+  return node;
+}
+
 TEST_F(FileIoTest, ADeviceFifoOrFolderIsNeverReplaced) {
-  const fs::path dir = scratch("no_device");
-  fs::create_symlink("/dev/null", dir / "null_link");
+  const fs::path base = scratch("no_device");
+  const fs::path device = nullDevice(base);
+  const fs::path dir = base / "files";
+  fs::create_directories(dir);
+  fs::create_symlink(device, dir / "null_link");
   ASSERT_EQ(::mkfifo((dir / "fifo").c_str(), 0644), 0);
   fs::create_directory(dir / "folder");
   for (const std::string name : {"null_link", "fifo", "folder"}) {
@@ -249,11 +263,11 @@ TEST_F(FileIoTest, ADeviceFifoOrFolderIsNeverReplaced) {
     EXPECT_NE(error.find("refusing to replace it"), std::string::npos) << error;
   }
   EXPECT_TRUE(fs::is_symlink(dir / "null_link"));
-  EXPECT_TRUE(fs::is_character_file("/dev/null"));
+  EXPECT_TRUE(fs::is_character_file(device));
   EXPECT_TRUE(fs::is_fifo(dir / "fifo"));
   EXPECT_TRUE(fs::is_directory(dir / "folder"));
   EXPECT_EQ(namesIn(dir), (std::vector<std::string>{"fifo", "folder", "null_link"}));
-  for (const auto& entry : fs::directory_iterator("/dev")) {
+  for (const auto& entry : fs::directory_iterator(device.parent_path())) {
     EXPECT_FALSE(bulgekit::posix::isTemporaryName(entry.path().filename().string(), "null"))
         << entry.path();
   }

@@ -22,6 +22,20 @@ hf_fault() {
   BULGEKIT_FAULT=$spec timeout 20 "$BULGE" "$@" >"$W/out" 2>"$W/err"
   ED_RC=$?
 }
+# hf_device NAME MINOR: the path of a character device (memory major 1: 3 null,
+# 5 zero) for the links below. As root, a node of our own in $W/dev, so that a
+# regression that replaces the device replaces only that node and never the
+# system's; otherwise the system's /dev/NAME, which a non-root user cannot
+# replace.
+hf_device() {
+  if [ "$(id -u)" -eq 0 ]; then
+    mkdir -p "$W/dev"
+    [ -c "$W/dev/$1" ] || mknod -m 666 "$W/dev/$1" c 1 "$2" || ed_die "mknod $1 failed"
+    echo "$W/dev/$1"
+  else
+    echo "/dev/$1"
+  fi
+}
 not_hung() {
   if [ "$ED_RC" -eq 124 ]; then ed_fail "$1: the command blocked"; else ed_pass; fi
 }
@@ -54,7 +68,8 @@ grep -q "it is a FIFO, not a regular file" "$W/err1" && ed_pass || ed_fail "the 
 ed_section "/dev/zero (through a link) as the catalogue"
 P="$W/zero"
 "$BULGE" init "$P" >/dev/null || ed_die "bulge init failed"
-ln -sf /dev/zero "$P/misc_data/bulge_types"
+ZERO=$(hf_device zero 5)
+ln -sf "$ZERO" "$P/misc_data/bulge_types"
 hf_run check "$P/misc_data/bulge_types"
 not_hung "check of /dev/zero"
 ed_expect 2 "check of /dev/zero"
@@ -73,8 +88,10 @@ rm -f "$W/huge"
 ed_section "a catalogue linked to a device is refused, nothing beside the device"
 P="$W/device"
 "$BULGE" init "$P" >/dev/null || ed_die "bulge init failed"
-ln -sf /dev/null "$P/misc_data/bulge_types"
-before=$(ls -A /dev | grep -c '^\.\?null\.\|^\.null' || true)
+NULL_DEVICE=$(hf_device null 3)
+DEVICE_DIR=$(dirname "$NULL_DEVICE")
+ln -sf "$NULL_DEVICE" "$P/misc_data/bulge_types"
+before=$(ls -A "$DEVICE_DIR" | grep -c '^\.\?null\.\|^\.null' || true)
 for command in "add Fresh --project $P" "rm 5 --yes --project $P" "fmt $P/misc_data/bulge_types -i"; do
   # shellcheck disable=SC2086
   hf_run $command
@@ -82,11 +99,11 @@ for command in "add Fresh --project $P" "rm 5 --yes --project $P" "fmt $P/misc_d
   [ "$ED_RC" -ne 0 ] && ed_pass || ed_fail "$command on a device catalogue must fail"
   ed_expect_err "not a regular file" "$command says the catalogue is not a regular file"
 done
-[ -c /dev/null ] && ed_pass || ed_fail "/dev/null is still a device"
+[ -c "$NULL_DEVICE" ] && ed_pass || ed_fail "$NULL_DEVICE is still a device"
 [ -L "$P/misc_data/bulge_types" ] && ed_pass || ed_fail "the link is left as it was"
-after=$(ls -A /dev | grep -c '^\.\?null\.\|^\.null' || true)
-[ "$before" = "$after" ] && [ ! -e /dev/null.bak ] && [ ! -e /dev/.null.lock ] && ed_pass ||
-  ed_fail "a .bak, .lock or temporary appeared beside /dev/null"
+after=$(ls -A "$DEVICE_DIR" | grep -c '^\.\?null\.\|^\.null' || true)
+[ "$before" = "$after" ] && [ ! -e "$NULL_DEVICE.bak" ] && [ ! -e "$DEVICE_DIR/.null.lock" ] &&
+  ed_pass || ed_fail "a .bak, .lock or temporary appeared beside $NULL_DEVICE"
 
 ed_section "a catalogue linked to a regular file elsewhere saves through the link"
 P="$W/linked"
