@@ -118,11 +118,12 @@ RegularFileRead readRegularFile(const fs::path& path, std::uint64_t max_bytes, L
     out.error_number = error;
     return out;
   };
+  auto failErrno = [&](int error) { return fail(errnoText(error), error); };
   // Looked at before opening, so that a device is not even opened (an open can have effects).
   struct stat before {};
   const int stat_result =
       links == Links::kFollow ? ::stat(path.c_str(), &before) : ::lstat(path.c_str(), &before);
-  if (stat_result != 0) return fail(errnoText(errno), errno);
+  if (stat_result != 0) return failErrno(errno);
   if (links == Links::kRefuse && S_ISLNK(before.st_mode)) {
     return fail("it is a symbolic link, and this file is never read through one", ELOOP);
   }
@@ -134,9 +135,9 @@ RegularFileRead readRegularFile(const fs::path& path, std::uint64_t max_bytes, L
     if (errno == ELOOP && links == Links::kRefuse) {
       return fail("it is a symbolic link, and this file is never read through one", ELOOP);
     }
-    return fail(errnoText(errno), errno);
+    return failErrno(errno);
   }
-  if (::fstat(fd.get(), &out.status) != 0) return fail(errnoText(errno), errno);
+  if (::fstat(fd.get(), &out.status) != 0) return failErrno(errno);
   if (!S_ISREG(out.status.st_mode)) return fail(notRegular(out.status.st_mode), 0);
   const auto too_large = [&] { return fmt::format("it is larger than {} bytes", max_bytes); };
   if (static_cast<std::uint64_t>(out.status.st_size) > max_bytes) return fail(too_large(), EFBIG);
@@ -147,7 +148,7 @@ RegularFileRead readRegularFile(const fs::path& path, std::uint64_t max_bytes, L
     const ssize_t got = ::read(fd.get(), buffer, sizeof buffer);
     if (got < 0) {
       if (errno == EINTR) continue;
-      return fail(errnoText(errno), errno);
+      return failErrno(errno);
     }
     if (got == 0) break;
     if (contents.size() + static_cast<std::size_t>(got) > max_bytes) {
@@ -164,7 +165,7 @@ PathKind pathKind(const fs::path& path) {
   if (::stat(path.c_str(), &out.status) != 0) {
     if (errno != ENOENT) {
       out.error_number = errno;
-      out.error = fmt::format("cannot look at {}: {}", quoted(path), errnoText(errno));
+      out.error = fmt::format("cannot look at {}: {}", quoted(path), errnoText(out.error_number));
     }
     return out;
   }
@@ -335,33 +336,34 @@ Temporary createTemporary(const fs::path& target, const struct stat* previous,
     while (::flock(out.fd.get(), LOCK_EX) != 0 && errno == EINTR) {
     }
     struct stat st {};
-    if (::fstat(out.fd.get(), &st) != 0)
-      return fail(fmt::format("cannot create a temporary file beside it: {}", errnoText(errno)),
-                  errno);
+    if (::fstat(out.fd.get(), &st) != 0) {
+      const int error = errno;
+      return fail(fmt::format("cannot create a temporary file beside it: {}", errnoText(error)),
+                  error);
+    }
     if (st.st_nlink > 0) break;
     // A cleaner took it for a leftover between our open and our lock: start over.
     out.fd = Fd();
     out.path.clear();
   }
   if (!out.fd.valid()) {
+    out.path.clear();  // the last name tried is someone else's file
     return fail(fmt::format("cannot create a temporary file beside it: {}", errnoText(EEXIST)),
                 EEXIST);
   }
   if (faults.exit_after_create) ::_exit(kExitAfterCreate);
   if (previous) {
     if (::geteuid() == 0) {
-      if (::fchown(out.fd.get(), previous->st_uid, previous->st_gid) != 0) {
-        return fail(fmt::format("cannot give {} the owner of the file it replaces: {}",
-                                quoted(out.path), errnoText(errno)),
-                    errno);
-      }
+      // A file system without owners (vfat) refuses; the file then stays the owner's alone.
+      if (::fchown(out.fd.get(), previous->st_uid, previous->st_gid) != 0) final_mode &= 0700;
     } else if (previous->st_gid != newFileGroup(dir)) {
       // Ours to give when we are in that group; when not, the file stays the owner's alone.
       if (::fchown(out.fd.get(), static_cast<uid_t>(-1), previous->st_gid) != 0) final_mode &= 0700;
     }
     if (::fchmod(out.fd.get(), final_mode) != 0) {
-      return fail(fmt::format("cannot set the mode of {}: {}", quoted(out.path), errnoText(errno)),
-                  errno);
+      const int error = errno;
+      return fail(fmt::format("cannot set the mode of {}: {}", quoted(out.path), errnoText(error)),
+                  error);
     }
   }
   return out;
@@ -479,8 +481,9 @@ WriteResult writeFileAtomically(const fs::path& path, const AtomicWrite& write) 
   struct stat model {};
   if (write.mode_from) {
     if (::stat(write.mode_from->c_str(), &model) != 0) {
-      return fail(fmt::format("cannot look at {}: {}", quoted(*write.mode_from), errnoText(errno)),
-                  errno);
+      const int error = errno;
+      return fail(fmt::format("cannot look at {}: {}", quoted(*write.mode_from), errnoText(error)),
+                  error);
     }
     previous = &model;
   }
