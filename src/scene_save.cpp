@@ -1,6 +1,5 @@
 // The scene layer: writing glTF and GLB (bulgekit/scene.h, saveScene).
 #include <algorithm>
-#include <fstream>
 #include <sstream>
 
 #include "bulgekit/scene.h"
@@ -242,12 +241,14 @@ std::optional<std::string> encode(const SceneDocument::Impl& impl, bool binary,
       const std::string file = percentDecode(uri->get<std::string>());
       if (impl.source_dir.empty()) continue;
       if (target_dir != nullptr && sameFile(impl.source_dir / file, *target_dir / file)) continue;
-      std::ifstream in(impl.source_dir / file, std::ios::binary);
-      if (!in) continue;  // it was missing when read too; keep the reference
-      const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                                            std::istreambuf_iterator<char>());
+      // Never blocks on a FIFO or reads a device (docs/security.md); such a file, or a missing
+      // one, keeps its reference.
+      const posix::RegularFileRead read =
+          posix::readRegularFile(impl.source_dir / file, posix::kMaxFileBytes);
+      if (!read.contents) continue;
+      const auto* bytes = reinterpret_cast<const std::uint8_t*>(read.contents->data());
       image["uri"] =
-          "data:" + imageMime(image, file) + ";base64," + base64(bytes.data(), bytes.size());
+          "data:" + imageMime(image, file) + ";base64," + base64(bytes, read.contents->size());
     }
   }
 
