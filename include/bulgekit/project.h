@@ -183,7 +183,11 @@ struct LoadResult {
 // (2026-12-13T06:40:00Z). Cleaning and installing happen under the file's lock,
 // which is taken only when there is something to clean or install (a plain
 // read needs none: saves replace the file by a rename). A read-only folder can
-// still be loaded; nothing is cleaned or installed there.
+// still be loaded; nothing is cleaned or installed there. A catalogue that is
+// not a regular file after following links (a FIFO, a device, a folder), or is
+// larger than 1 GiB, is an error at once; loadCatalogue, saveCatalogue,
+// editCatalogue and initProject refuse it before taking the lock or creating
+// anything beside it (docs/projects.md).
 [[nodiscard]] LoadResult loadCatalogue(const CatalogueFile& file);
 
 enum class SaveStatus {
@@ -282,6 +286,9 @@ struct ErrlogLines {
 [[nodiscard]] ErrlogLines readErrlog(const std::filesystem::path& errlog,
                                      std::optional<std::size_t> tail = std::nullopt);
 
+// The errlog functions refuse a symbolic link or a file that is not regular at
+// the errlog's path (docs/projects.md, "The errlog"): the link's target is never
+// read or written.
 // Empties the errlog, keeping (or creating) an empty file.
 [[nodiscard]] std::optional<ProjectError> clearErrlog(const std::filesystem::path& errlog);
 
