@@ -1098,9 +1098,8 @@ SceneSaveResult saveSceneChecked(const SceneDocument& document, const fs::path& 
     return result;
   }
   if (keep_backup && now->exists) {
-    const Bytes bytes = readAll(path);
-    if (std::string failure = writeFileAtomically(path.string() + ".bak", bytes.bytes);
-        !failure.empty()) {
+    // SCENE.bak gets the scene's own mode (docs/projects.md, "One atomic writer").
+    if (std::string failure = keepBackup(path.string(), path.string() + ".bak"); !failure.empty()) {
       result.message = failure;
       return result;
     }
