@@ -18,6 +18,7 @@
 #include "bulgekit/file_io.h"
 #include "bulgekit/format.h"
 #include "bulgekit/references.h"
+#include "posix_file.h"
 
 namespace bulgekit {
 
@@ -193,59 +194,31 @@ std::optional<int> fsyncFolder(const fs::path& dir) {
   return std::nullopt;
 }
 
-// Writes a new file that nobody else can have made (O_EXCL, O_NOFOLLOW),
-// with `mode` from the start, and flushes it.
-std::optional<ProjectError> writeNewFile(const fs::path& path, std::string_view bytes,
-                                         mode_t mode) {
-  int fd;
-  do {
-    fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, mode & 07777);
-  } while (fd < 0 && errno == EINTR);
-  if (fd < 0) return systemError(fmt::format("cannot create {}", quoted(path)), errno);
-  auto fail = [&](int error) {
-    ::close(fd);
-    ::unlink(path.c_str());
-    return systemError(fmt::format("cannot write {}", quoted(path)), error);
-  };
-  // The umask narrowed the mode at open; the file must have the target's.
-  if (::fchmod(fd, mode & 07777) != 0) return fail(errno);
-  while (!bytes.empty()) {
-    const ssize_t written = ::write(fd, bytes.data(), bytes.size());
-    if (written < 0 && errno == EINTR) continue;
-    if (written < 0) return fail(errno);
-    if (written == 0) return fail(ENOSPC);
-    bytes.remove_prefix(static_cast<std::size_t>(written));
-  }
-  if (::fsync(fd) != 0) return fail(errno);
-  if (::close(fd) != 0) {
-    const int error = errno;
-    ::unlink(path.c_str());
-    return systemError(fmt::format("cannot write {}", quoted(path)), error);
-  }
-  return std::nullopt;
-}
-
 mode_t modeOf(const fs::path& path, mode_t otherwise) {
   struct stat st {};
   if (::stat(path.c_str(), &st) == 0) return st.st_mode & 07777;
   return otherwise;
 }
 
-// Replaces `target` with `bytes` (a temporary beside it, then a rename),
-// keeping its mode; the folder is flushed.
-std::optional<ProjectError> replaceFile(const fs::path& target, std::string_view bytes,
-                                        mode_t mode) {
-  const fs::path temporary =
-      target.parent_path() /
-      fmt::format("{}{}.{}", kJournalTemporaryPrefix, randomToken(), target.filename().string());
-  if (auto error = writeNewFile(temporary, bytes, mode)) return error;
-  if (::rename(temporary.c_str(), target.c_str()) != 0) {
-    const int error = errno;
-    ::unlink(temporary.c_str());
-    return systemError(fmt::format("cannot rename {} over {}", quoted(temporary), quoted(target)),
-                       error);
+std::optional<ProjectError> writeError(const posix::WriteResult& written) {
+  if (written.ok()) return std::nullopt;
+  return ProjectError{written.error, written.error_number};
+}
+
+// Writes a new file that nobody else can have made, with `mode`, through the
+// one atomic writer (docs/projects.md, "One atomic writer"): its temporary is
+// linked into place, which fails when the name exists.
+std::optional<ProjectError> writeNewFile(const fs::path& path, std::string_view bytes,
+                                         mode_t mode) {
+  posix::AtomicWrite write;
+  write.bytes = bytes;
+  write.replace = false;
+  write.new_file_mode = mode & 07777;
+  const posix::WriteResult written = posix::writeFileAtomically(path, write);
+  if (auto error = writeError(written)) return error;
+  if (!written.created) {
+    return systemError(fmt::format("cannot create {}", quoted(path)), EEXIST);
   }
-  (void)fsyncFolder(target.parent_path());
   return std::nullopt;
 }
 
@@ -253,10 +226,11 @@ std::optional<ProjectError> replaceFile(const fs::path& target, std::string_view
 // NAME.bak first, so the .bak is the version before, as after every save.
 std::optional<ProjectError> writeCatalogueBytes(const fs::path& real, std::string_view bytes,
                                                 std::string_view previous) {
-  const mode_t mode = modeOf(real, 0644);
-  const fs::path backup = real.parent_path() / (real.filename().string() + ".bak");
-  if (auto error = replaceFile(backup, previous, mode)) return error;
-  return replaceFile(real, bytes, mode);
+  posix::AtomicWrite write;
+  write.bytes = bytes;
+  write.backup_path = real.parent_path() / (real.filename().string() + ".bak");
+  write.backup_bytes = previous;
+  return writeError(posix::writeFileAtomically(real, write));
 }
 
 fs::path realCatalogue(const fs::path& path) {
@@ -1006,22 +980,13 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   }
   for (const fs::path& folder : folders) (void)fsyncFolder(folder);
 
-  const fs::path journal_temporary =
-      project.miscData() / fmt::format("{}{}.journal", kJournalTemporaryPrefix, randomToken());
-  if (auto error = writeNewFile(journal_temporary, journalText(journal), 0644)) {
+  posix::AtomicWrite journal_write;
+  const std::string journal_text = journalText(journal);
+  journal_write.bytes = journal_text;
+  if (auto error = writeError(posix::writeFileAtomically(journalPath(project), journal_write))) {
     return abandon(fmt::format("cannot write the journal: {}; nothing was changed", error->message),
                    error->error_number);
   }
-  made.push_back(journal_temporary);
-  if (::rename(journal_temporary.c_str(), journalPath(project).c_str()) != 0) {
-    const int error = errno;
-    return abandon(
-        systemError(fmt::format("cannot write the journal {}", quoted(journalPath(project))), error)
-                .message +
-            "; nothing was changed",
-        error);
-  }
-  made.pop_back();
   if (auto error = fsyncFolder(project.miscData())) {
     removeJournal(project, &journal);
     for (const fs::path& path : made) ::unlink(path.c_str());
