@@ -1506,4 +1506,8 @@ bool deformFrame(const BoundMesh& bound, const Pose& pose, std::span<const float
   return deformFrame(bound, pose, amounts, positions_out, normals_out, pool, bound.data->scratch);
 }
 
+bool allFinite(std::span<const float> values) {
+  return std::all_of(values.begin(), values.end(), [](float v) { return std::isfinite(v); });
+}
+
 }  // namespace bulgekit

@@ -5,6 +5,7 @@
 #include <map>
 #include <set>
 
+#include "bulgekit/deformer.h"
 #include "bulgekit/scene.h"
 #include "scene_impl.h"
 
@@ -37,7 +38,7 @@ std::optional<Diagnostic> checkDeformed(const SceneDocument::Impl& impl,
                                   " normal values for " + std::to_string(values / 3) + " vertices");
     }
     if (!finite(d.positions) || !finite(d.normals))
-      return sceneError(impl, p.name + ": NaN or infinity in the result");
+      return sceneError(impl, p.name + ": " + std::string(kNonFiniteResultMessage));
     if (!seen.insert(d.primitive).second) return sceneError(impl, p.name + " is listed twice");
   }
   return std::nullopt;

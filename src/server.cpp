@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <chrono>
@@ -37,6 +38,7 @@
 #include "bulgekit/project.h"
 #include "bulgekit/references.h"
 #include "bulgekit/scene.h"
+#include "server_gate.h"
 
 namespace bulgekit {
 
@@ -108,11 +110,23 @@ bool nestingWithin(std::string_view text, int limit) {
   return true;
 }
 
+// The media type of a Content-Type value is exactly application/json (in any
+// case, RFC 9110 §8.3.1), optionally followed by parameters after a ';'.
+bool isJsonMediaType(std::string_view type) {
+  type = type.substr(0, type.find(';'));
+  while (!type.empty() && (type.back() == ' ' || type.back() == '\t')) type.remove_suffix(1);
+  while (!type.empty() && (type.front() == ' ' || type.front() == '\t')) type.remove_prefix(1);
+  constexpr std::string_view kJson = "application/json";
+  return type.size() == kJson.size() &&
+         std::equal(type.begin(), type.end(), kJson.begin(), [](char a, char b) {
+           return std::tolower(static_cast<unsigned char>(a)) == b;
+         });
+}
+
 json parseBody(const httplib::Request& req) {
   if (req.body.empty()) throw HttpError{400, "the request needs a JSON body"};
-  const std::string type = req.get_header_value("Content-Type");
   // Requiring JSON keeps plain HTML forms (which cannot send it) out, on top of the token.
-  if (type.rfind("application/json", 0) != 0) {
+  if (!isJsonMediaType(req.get_header_value("Content-Type"))) {
     throw HttpError{415, "the body must be sent as Content-Type: application/json"};
   }
   if (!nestingWithin(req.body, kMaxJsonDepth)) {
@@ -287,7 +301,12 @@ struct BulgeServer::State {
   Project project;
   CatalogueFile file;
   std::string token;
-  httplib::Server http;
+  // Its connections go through the gate (server_gate.h), with the body limit of this API.
+  gate::GatedServer http{[] {
+    gate::GateLimits limits;
+    limits.max_body_bytes = kMaxRequestBody;
+    return limits;
+  }()};
   std::thread thread;
   std::atomic<int> port{0};
   std::atomic<bool> started{false};
@@ -992,10 +1011,9 @@ struct BulgeServer::State {
   }
 
   void routes() {
+    // The time-outs and connection caps are the gate's (server_gate.h); httplib
+    // still refuses a declared body over the limit with 413.
     http.set_payload_max_length(kMaxRequestBody);
-    http.set_read_timeout(10, 0);
-    http.set_write_timeout(10, 0);
-    http.set_keep_alive_timeout(5);
     http.set_default_headers(
         {{"X-Content-Type-Options", "nosniff"},
          {"Referrer-Policy", "no-referrer"},
@@ -1119,15 +1137,13 @@ std::optional<std::string> BulgeServer::start() {
   }
   s.port = bound;
   s.thread = std::thread([&s] {
-    s.http.listen_after_bind();
+    [[maybe_unused]] const bool served = s.http.serve();
     std::lock_guard lock(s.stop_mutex);
     s.stopped = true;
     s.stopped_cv.notify_all();
   });
-  // httplib's stop() does nothing until the listening thread has marked the
-  // server running, so a stop() right after start() would leave it accepting
-  // for ever: return only once it runs.
-  for (int i = 0; i < 5000 && !s.http.is_running(); ++i) {
+  // Return only once the gate runs, so that the port answers when start() returns.
+  for (int i = 0; i < 5000 && !s.http.serving(); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   return std::nullopt;
@@ -1136,8 +1152,8 @@ std::optional<std::string> BulgeServer::start() {
 void BulgeServer::stop() {
   State& s = *state_;
   if (!s.started) return;
-  s.http.stop();
-  // listen_after_bind returns once http.stop() has closed the socket.
+  s.http.shutDown();
+  // serve() returns once the requests in flight are answered and the socket is closed.
   std::lock_guard lock(s.join_mutex);
   if (s.thread.joinable() && s.thread.get_id() != std::this_thread::get_id()) s.thread.join();
 }

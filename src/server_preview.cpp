@@ -242,6 +242,13 @@ PreviewEngine::Frame PreviewEngine::compute(const Definition& definition, double
       frame.positions.clear();
       return frame;
     }
+    // What `bulge deform` refuses to write, the page must not draw as a null.
+    if (!allFinite(out)) {
+      frame.error = fmt::format("{}: {}", slot.source.name, kNonFiniteResultMessage);
+      frame.positions.clear();
+      frame.amounts.clear();
+      return frame;
+    }
     for (float a : amounts) frame.amounts.push_back(a);
   }
   frame.frame_ms = millisecondsSince(start);

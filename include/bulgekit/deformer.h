@@ -24,6 +24,7 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include "bulgekit/catalogue.h"
@@ -184,6 +185,15 @@ class FrameScratch {
 [[nodiscard]] bool deformFrame(const BoundMesh& bound, const Pose& pose,
                                std::span<const float> amounts, std::span<float> positions_out,
                                std::span<float> normals_out, ThreadPool& pool);
+
+// deformFrame computes in floats and does not check its result: an extreme
+// keypoint (x = 1.797e308) gives infinities. Every caller that hands a frame
+// on refuses one that holds a NaN or an infinity, with this message after the
+// mesh's name (`bulge deform`, `bulge bake`, the editor's preview).
+inline constexpr std::string_view kNonFiniteResultMessage = "NaN or infinity in the result";
+
+// Whether every value is finite: the check behind kNonFiniteResultMessage.
+[[nodiscard]] bool allFinite(std::span<const float> values);
 
 // Implementation details exposed for tests and benchmarks; not a stable API.
 namespace detail {
