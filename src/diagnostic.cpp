@@ -20,6 +20,10 @@ std::string formatDiagnostic(std::string_view file, const Diagnostic& diagnostic
   return out;
 }
 
+std::int64_t columnOf(std::size_t offset, std::size_t line_start) {
+  return static_cast<std::int64_t>(offset - line_start) + 1;
+}
+
 bool hasErrors(const std::vector<Diagnostic>& diagnostics) {
   return std::any_of(diagnostics.begin(), diagnostics.end(),
                      [](const Diagnostic& d) { return d.severity == Severity::kError; });

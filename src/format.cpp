@@ -55,7 +55,7 @@ bool isSpace(char c) {
 
 // Moves `pos` past blanks and line breaks, counting the lines it starts.
 inline void skipBlanks(std::string_view text, std::size_t& pos, std::size_t& line_start,
-                       int& line) {
+                       std::int64_t& line) {
   while (pos < text.size()) {
     const unsigned char kind = kSpaceClass[static_cast<unsigned char>(text[pos])];
     if (kind == 0) break;
@@ -115,7 +115,7 @@ inline bool pFollows(double p, double previous_p) {
 struct Place {
   std::size_t offset = 0;
   std::size_t line_start = 0;
-  int line = 1;
+  std::int64_t line = 1;
 };
 
 struct Token {
@@ -129,31 +129,46 @@ struct Token {
   [[nodiscard]] std::size_t end() const { return at.offset + text.size(); }
 };
 
+// A value quoted in a message shows at most kShownBytes of it and at most
+// kQuotedCharacters characters, escapes included (docs/format.md, "Diagnostics"), then "...".
+constexpr std::size_t kShownBytes = 40;
+constexpr std::size_t kQuotedCharacters = 80;
+
 // A token or byte shown in a message: cut short so that a stray megabyte stays
 // readable, and bytes outside printable ASCII escaped so that the message is
-// plain ASCII whatever the file held.
+// plain ASCII whatever the file held. The escapes count toward the limit.
 std::string showText(std::string_view text) {
-  constexpr std::size_t kShown = 40;
   std::string out = "'";
-  for (std::size_t i = 0; i < text.size() && i < kShown; ++i) {
+  std::size_t i = 0;
+  for (; i < text.size() && i < kShownBytes; ++i) {
     const auto byte = static_cast<unsigned char>(text[i]);
-    if (byte >= 32 && byte <= 126) {
+    const std::size_t width = byte >= 32 && byte <= 126 ? 1 : 4;
+    if (out.size() - 1 + width > kQuotedCharacters) break;
+    if (width == 1) {
       out += static_cast<char>(byte);
     } else {
       out += fmt::format("\\x{:02X}", byte);
     }
   }
-  if (text.size() > kShown) out += "...";
+  if (i < text.size()) out += "...";
   out += '\'';
   return out;
 }
 
 // A run of digits shown in a message, cut short like showText() but unquoted.
 std::string shortened(std::string_view digits) {
-  constexpr std::size_t kShown = 40;
-  if (digits.size() <= kShown) return std::string(digits);
-  return std::string(digits.substr(0, kShown)) + "...";
+  if (digits.size() <= kShownBytes) return std::string(digits);
+  return std::string(digits.substr(0, kShownBytes)) + "...";
 }
+
+// An accepted name (printable ASCII, up to kMaxNameLength) shown in a message.
+std::string shownName(std::string_view name) {
+  if (name.size() <= kQuotedCharacters) return std::string(name);
+  return std::string(name.substr(0, kQuotedCharacters - 3)) + "...";
+}
+
+// Warnings of one kind reported in full; the rest are counted in one summary.
+constexpr std::size_t kWarningsOfAKind = 100;
 
 std::string describeFound(const Token& token) {
   if (token.atEnd()) return "the end of the file";
@@ -187,8 +202,8 @@ struct Fault {
 struct AcceptedDefinition {
   std::size_t name_offset = 0;
   std::size_t code_offset = 0;
-  int name_line = 0;
-  int code_line = 0;
+  std::int64_t name_line = 0;
+  std::int64_t code_line = 0;
 };
 
 // A code and the index of its definition, sorted to find duplicate codes
@@ -243,7 +258,7 @@ class Reader {
   Place here() const { return Place{pos_, line_start_, line_}; }
 
   // The place of `offset` on `line`, for the few diagnostics made after the scan has moved on.
-  Place placeAt(std::size_t offset, int line) const {
+  Place placeAt(std::size_t offset, std::int64_t line) const {
     std::size_t line_start = offset;
     while (line_start > text_start_ && text_[line_start - 1] != '\n') --line_start;
     return Place{offset, line_start, line};
@@ -285,7 +300,7 @@ class Reader {
     Diagnostic d;
     d.severity = severity;
     d.line = at.line;
-    d.column = static_cast<int>(at.offset - at.line_start) + 1;
+    d.column = columnOf(at.offset, at.line_start);
     d.offset = at.offset;
     d.message = std::move(message);
     d.bulge = name;
@@ -546,7 +561,7 @@ class Reader {
   void readPlainKeypoints() {
     std::size_t pos = pos_;
     std::size_t line_start = line_start_;
-    int line = line_;
+    std::int64_t line = line_;
     const auto skip = [&] { skipBlanks(text_, pos, line_start, line); };
     double previous_p = 0;
     for (;;) {
@@ -586,6 +601,7 @@ class Reader {
     if (count < 2) return;
     const std::size_t mask = std::bit_ceil(2 * count) - 1;
     std::vector<std::uint32_t> table(mask + 1, kEmptySlot);
+    WarningCap cap;
     for (std::uint32_t i = 0; i < count; ++i) {
       const std::uint64_t hash = name_hashes_[i];
       for (std::size_t slot = hash & mask;; slot = (slot + 1) & mask) {
@@ -599,14 +615,45 @@ class Reader {
         }
         const Definition& later = definitions[i];
         const AcceptedDefinition& again = accepted_[i];
-        result_.diagnostics.push_back(
-            diagnosticAt(placeAt(again.name_offset, again.name_line), Severity::kWarning,
-                         fmt::format("bulge name \"{}\" is also used by the bulge at line {}",
-                                     later.name, accepted_[first].name_line),
-                         later.name, later.code));
+        if (cap.take(again.name_offset, again.name_line)) {
+          result_.diagnostics.push_back(
+              diagnosticAt(placeAt(again.name_offset, again.name_line), Severity::kWarning,
+                           fmt::format("bulge name \"{}\" is also used by the bulge at line {}",
+                                       shownName(later.name), accepted_[first].name_line),
+                           later.name, later.code));
+        }
         break;
       }
     }
+    summarize(cap, "bulge names used more than once");
+  }
+
+  // Counts the warnings of one kind, so that only the first kWarningsOfAKind are made.
+  struct WarningCap {
+    std::size_t count = 0;
+    std::size_t first_unreported_offset = 0;
+    std::int64_t first_unreported_line = 0;
+
+    // Whether the next warning is reported; if not, where the summary goes.
+    bool take(std::size_t offset, std::int64_t line) {
+      if (count++ < kWarningsOfAKind) return true;
+      if (count == kWarningsOfAKind + 1) {
+        first_unreported_offset = offset;
+        first_unreported_line = line;
+      }
+      return false;
+    }
+  };
+
+  // One warning for those a cap held back, where the first of them stands.
+  void summarize(const WarningCap& cap, std::string_view what) {
+    if (cap.count <= kWarningsOfAKind) return;
+    result_.diagnostics.push_back(diagnosticAt(
+        placeAt(cap.first_unreported_offset, cap.first_unreported_line), Severity::kWarning,
+        fmt::format("{} more warnings of {} from here on are not shown (only the "
+                    "first {} are)",
+                    cap.count - kWarningsOfAKind, what, kWarningsOfAKind),
+        std::nullopt, std::nullopt));
   }
 
   // DESIGN §2: a later duplicate keeps its place and takes the smallest code
@@ -638,6 +685,7 @@ class Reader {
     std::vector<std::int32_t> used;  // sorted, built only when the codes above are gone
     std::size_t used_index = 0;
     std::int64_t candidate = 0;
+    WarningCap cap;
     for (const auto& [i, holder] : duplicates) {
       Definition& definition = definitions[i];
       std::optional<std::int64_t> new_code;
@@ -657,24 +705,28 @@ class Reader {
         }
         if (candidate <= kMaxCode) new_code = candidate++;
       }
-      const std::string holder_text =
-          fmt::format("bulge code {} is already used by \"{}\" (line {})", definition.code,
-                      definitions[holder].name, accepted_[holder].name_line);
-      result_.diagnostics.push_back(diagnosticAt(
-          placeAt(accepted_[i].code_offset, accepted_[i].code_line), Severity::kWarning,
-          new_code ? fmt::format("{}; \"{}\" gets the new code {}", holder_text, definition.name,
-                                 *new_code)
-                   : fmt::format("{}; no code is left for \"{}\"", holder_text, definition.name),
-          definition.name, definition.code));
+      if (cap.take(accepted_[i].code_offset, accepted_[i].code_line)) {
+        const std::string holder_text =
+            fmt::format("bulge code {} is already used by \"{}\" (line {})", definition.code,
+                        shownName(definitions[holder].name), accepted_[holder].name_line);
+        result_.diagnostics.push_back(diagnosticAt(
+            placeAt(accepted_[i].code_offset, accepted_[i].code_line), Severity::kWarning,
+            new_code ? fmt::format("{}; \"{}\" gets the new code {}", holder_text,
+                                   shownName(definition.name), *new_code)
+                     : fmt::format("{}; no code is left for \"{}\"", holder_text,
+                                   shownName(definition.name)),
+            definition.name, definition.code));
+      }
       if (new_code) definition.code = static_cast<std::int32_t>(*new_code);
     }
+    summarize(cap, "bulge codes used more than once");
   }
 
   std::string_view text_;
   std::size_t text_start_ = 0;  // after the BOM
   std::size_t pos_ = 0;
   std::size_t line_start_ = 0;
-  int line_ = 1;
+  std::int64_t line_ = 1;
 
   ReadResult result_;
   std::int32_t max_code_read_ = 0;            // of every definition whose code was read

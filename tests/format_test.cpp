@@ -298,6 +298,106 @@ TEST(FormatRead, LongTokensAreCutShortInMessages) {
                                             "2147483647");
 }
 
+TEST(FormatRead, QuotedValuesStayShortWhateverTheyHold) {
+  // A megabyte of bytes that are escaped: the quote stops at 80 characters, escapes included.
+  const std::string junk =
+      "bulge: \"A\" code: 1 angle: 0 0 0 0 1 1 0 " + std::string(1 << 20, '\xff');
+  const ReadResult result = readCatalogue(junk);
+  ASSERT_EQ(result.diagnostics.size(), 1u);
+  const std::string& message = result.diagnostics[0].message;
+  const std::size_t open = message.find("found '") + 6;
+  const std::size_t close = message.rfind('\'');
+  ASSERT_NE(open, std::string::npos);
+  ASSERT_LT(open, close);
+  const std::string quoted = message.substr(open + 1, close - open - 1);
+  EXPECT_LE(quoted.size(), 80u + 3u) << message;
+  EXPECT_EQ(quoted.substr(0, 8), "\\xFF\\xFF");
+  EXPECT_TRUE(quoted.ends_with("...")) << message;
+  EXPECT_LT(message.size(), 200u) << message;
+
+  // The longest name a definition may have, used twice: the warning quotes 80 characters of it.
+  const std::string name(kMaxNameLength, 'n');
+  const std::string twice = "bulge: \"" + name + "\" code: 1 angle: 0 0 0 0 1 1 0\nbulge: \"" +
+                            name + "\" code: 2 angle: 0 0 0 0 1 1 0\n";
+  const ReadResult named = readCatalogue(twice);
+  ASSERT_EQ(named.diagnostics.size(), 1u);
+  EXPECT_EQ(named.diagnostics[0].message,
+            "bulge name \"" + std::string(77, 'n') + "...\" is also used by the bulge at line 1");
+  EXPECT_EQ(named.catalogue.definitions.at(1).name, name);  // only the message is cut
+}
+
+TEST(FormatRead, RepeatedWarningsOfAKindAreCapped) {
+  // 200,000 definitions with one name: 100 warnings, then one that counts the rest.
+  constexpr int kCount = 200000;
+  std::string text;
+  text.reserve(static_cast<std::size_t>(kCount) * 40);
+  for (int i = 0; i < kCount; ++i) {
+    text += "bulge: \"Same\" code: " + std::to_string(i) + " angle: 0 0 0 0 1 1 0\n";
+  }
+  const ReadResult result = readCatalogue(text);
+  ASSERT_EQ(result.catalogue.definitions.size(), static_cast<std::size_t>(kCount));
+  ASSERT_EQ(result.diagnostics.size(), 101u);
+  for (std::size_t i = 0; i < 100; ++i) {
+    EXPECT_EQ(result.diagnostics[i].line, static_cast<std::int64_t>(i) + 2);
+    EXPECT_EQ(result.diagnostics[i].message,
+              "bulge name \"Same\" is also used by the bulge at line 1");
+  }
+  const Diagnostic& summary = result.diagnostics[100];
+  EXPECT_EQ(summary.severity, Severity::kWarning);
+  EXPECT_EQ(summary.line, 102);  // where the first warning not shown would have been
+  EXPECT_EQ(summary.column, 8);
+  EXPECT_EQ(summary.message,
+            "199899 more warnings of bulge names used more than once from here on are not shown "
+            "(only the first 100 are)");
+  EXPECT_FALSE(summary.bulge);
+  EXPECT_EQ(checkReadInvariants(text, result), "");
+
+  // Each kind has its own cap: 1,000 definitions with one code give 100 + 1 code warnings
+  // beside their 100 + 1 name warnings; every duplicate still gets a new code.
+  std::string codes;
+  for (int i = 0; i < 1000; ++i) {
+    codes += "bulge: \"B" + std::to_string(i % 500) + "\" code: 7 angle: 0 0 0 0 1 1 0\n";
+  }
+  const ReadResult coded = readCatalogue(codes);
+  ASSERT_EQ(coded.catalogue.definitions.size(), 1000u);
+  std::size_t code_warnings = 0;
+  std::size_t name_warnings = 0;
+  for (const Diagnostic& d : coded.diagnostics) {
+    if (d.message.find("code") != std::string::npos) ++code_warnings;
+    if (d.message.find("name") != std::string::npos) ++name_warnings;
+  }
+  EXPECT_EQ(code_warnings, 101u);
+  EXPECT_EQ(name_warnings, 101u);
+  EXPECT_EQ(checkCatalogue(coded.catalogue), std::nullopt);  // the codes are unique again
+  EXPECT_NE(std::find_if(coded.diagnostics.begin(), coded.diagnostics.end(),
+                         [](const Diagnostic& d) {
+                           return d.message ==
+                                  "899 more warnings of bulge codes used more than once from "
+                                  "here on are not shown (only the first 100 are)";
+                         }),
+            coded.diagnostics.end());
+}
+
+// A line longer than 2^31 bytes needs a 2 GiB text, too big for a unit test:
+// the column is computed by columnOf() from the byte offsets, tested here at
+// the boundary with synthetic offsets, and carried as 64 bits to the printed
+// and JSON forms.
+TEST(FormatRead, LinesAndColumnsDoNotWrapPast2To31) {
+  constexpr std::size_t kPast = (std::size_t{1} << 31) + 5;
+  EXPECT_EQ(columnOf(kPast, 0), std::int64_t{2147483654});
+  EXPECT_EQ(columnOf(kPast + 7, 7), std::int64_t{2147483654});
+  EXPECT_EQ(columnOf(std::size_t{1} << 40, 0), (std::int64_t{1} << 40) + 1);
+  EXPECT_EQ(columnOf(12, 12), 1);
+  Diagnostic d;
+  d.line = (std::int64_t{1} << 32) + 1;
+  d.column = columnOf(kPast, 0);
+  d.message = "m";
+  EXPECT_EQ(formatDiagnostic("f", d), "f:4294967297:2147483654: error: m");
+  const nlohmann::json json = nlohmann::json::parse(diagnosticsToJson({d}));
+  EXPECT_EQ(json[0].at("line").get<std::int64_t>(), 4294967297);
+  EXPECT_EQ(json[0].at("column").get<std::int64_t>(), 2147483654);
+}
+
 TEST(FormatRead, ErrorNamesTheDefinitionAndPlace) {
   const std::string text = "bulge: \"Biceps\" code: 12\nangle: 0\n0 0 0\n1.5 1 0\n";
   const ReadResult result = readCatalogue(text);
