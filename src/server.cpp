@@ -37,6 +37,7 @@
 #include "bulgekit/editing.h"
 #include "bulgekit/embedded.h"
 #include "bulgekit/format.h"
+#include "bulgekit/journal.h"
 #include "bulgekit/profile.h"
 #include "bulgekit/project.h"
 #include "bulgekit/references.h"
@@ -397,17 +398,14 @@ struct BulgeServer::State {
     bool unchanged = false;
   };
 
-  // One edit, as the CLI makes it (docs/editing.md): `apply` is an edit of
-  // bulgekit/editing.h, run inside editCatalogue() (lock, atomic save,
-  // .bak). The page names the version it edited (`expected`): a file that
-  // changed since is refused with 409 before `apply` runs. `apply` may throw
-  // HttpError to refuse (404, 428); a refused edit answers 422 with its rule.
-  Applied applyEdit(const LoadedState& expected,
-                    const std::function<EditReport(Catalogue&)>& apply) {
-    std::lock_guard lock(catalogue_mutex);
-    Applied applied;
-    std::optional<HttpError> refusal;
-    const EditResult result = editCatalogue(file, [&](Catalogue& catalogue) {
+  // The catalogue edit both transactions below run: the page names the
+  // version it edited (`expected`), and a file that changed since is refused
+  // with 409 before `apply` runs; `apply` may throw HttpError to refuse (404,
+  // 428), which is kept in `refusal` and thrown once the lock is released.
+  std::function<EditOutcome(Catalogue&)> checkedEdit(
+      const LoadedState& expected, const std::function<EditReport(Catalogue&)>& apply,
+      Applied& applied, std::optional<HttpError>& refusal) const {
+    return [this, &expected, &apply, &applied, &refusal](Catalogue& catalogue) {
       const LoadedState now = catalogue.source ? contentState(*catalogue.source) : LoadedState{};
       if (!sameContent(now, expected)) {
         refusal = staleError(now);
@@ -421,27 +419,69 @@ struct BulgeServer::State {
       }
       if (!applied.report.ok()) return EditOutcome::refuse(*applied.report.error);
       return EditOutcome::save();
-    });
-    if (refusal) throw std::move(*refusal);
-    switch (result.status) {
+    };
+  }
+
+  // The reply's side of a finished transaction: a refused edit answers 422
+  // with its rule, a failure 500; else the new state becomes the snapshot.
+  void finishEdit(EditStatus status, const std::string& message, const Catalogue& catalogue,
+                  const LoadedState& state, Applied& applied) {
+    switch (status) {
       case EditStatus::kSaved:
       case EditStatus::kUnchanged:
         break;
       case EditStatus::kRefused:
       case EditStatus::kInvalid:
-        throw HttpError{422, result.message, {{"rule", result.message}}};
+        throw HttpError{422, message, {{"rule", message}}};
       case EditStatus::kFailed:
-        throw HttpError{500, result.message};
+        throw HttpError{500, message};
     }
-    applied.unchanged = result.status == EditStatus::kUnchanged;
-    applied.state = result.state;
-    applied.catalogue = result.catalogue;
+    applied.unchanged = status == EditStatus::kUnchanged;
+    applied.state = state;
+    applied.catalogue = catalogue;
     // What a fresh read of the saved bytes gives, without logging it again.
-    ReadResult reread =
-        readCatalogue(result.status == EditStatus::kSaved || !result.catalogue.source
-                          ? writeEditedCatalogue(result.catalogue)
-                          : *result.catalogue.source);
-    snapshot = Snapshot{result.state, std::move(reread.catalogue), std::move(reread.diagnostics)};
+    ReadResult reread = readCatalogue(status == EditStatus::kSaved || !catalogue.source
+                                          ? writeEditedCatalogue(catalogue)
+                                          : *catalogue.source);
+    snapshot = Snapshot{state, std::move(reread.catalogue), std::move(reread.diagnostics)};
+  }
+
+  // One edit, as the CLI makes it (docs/editing.md): `apply` is an edit of
+  // bulgekit/editing.h, run inside editCatalogue() (lock, atomic save, .bak),
+  // after the version check of checkedEdit().
+  Applied applyEdit(const LoadedState& expected,
+                    const std::function<EditReport(Catalogue&)>& apply) {
+    std::lock_guard lock(catalogue_mutex);
+    Applied applied;
+    std::optional<HttpError> refusal;
+    const EditResult result = editCatalogue(file, checkedEdit(expected, apply, applied, refusal));
+    if (refusal) throw std::move(*refusal);
+    finishEdit(result.status, result.message, result.catalogue, result.state, applied);
+    return applied;
+  }
+
+  // The same for an edit that rewrites scenes too (a recode): the catalogue
+  // and the scenes `plan` names change in one journalled transaction, as
+  // `bulge recode` makes it (docs/projects.md, "Edits that change several
+  // files"). `written` gets the scenes whose save succeeded.
+  Applied applyProjectEdit(const LoadedState& expected, std::string description,
+                           const std::function<EditReport(Catalogue&)>& apply,
+                           std::function<ScenePlan(const Catalogue&)> plan,
+                           std::vector<SceneToWrite>& written) {
+    std::lock_guard lock(catalogue_mutex);
+    Applied applied;
+    std::optional<HttpError> refusal;
+    ProjectEdit edit;
+    edit.description = std::move(description);
+    edit.edit = checkedEdit(expected, apply, applied, refusal);
+    edit.plan_scenes = std::move(plan);
+    ProjectEditResult result = editProject(file, project, edit);
+    if (refusal) throw std::move(*refusal);
+    const LoadedState state = result.catalogue_written
+                                  ? contentState(writeEditedCatalogue(result.catalogue))
+                                  : result.load.state;
+    finishEdit(result.status, result.message, result.catalogue, state, applied);
+    written = std::move(result.written);
     return applied;
   }
 
@@ -602,7 +642,7 @@ struct BulgeServer::State {
     const bool update_scenes = flagField(body, "update_references", true);
     const std::vector<SceneReference> references =
         referencesTo(scanReferences(project.wire()), code);
-    const Applied applied = applyEdit(expected, [&](Catalogue& catalogue) {
+    auto apply = [&](Catalogue& catalogue) {
       indexOf(catalogue, code);
       EditReport report = recodeDefinition(catalogue, code, to);
       if (report.ok() && to != code) {
@@ -612,15 +652,23 @@ struct BulgeServer::State {
                            : fmt::format("recoding {} to {} without the scenes", code, to));
       }
       return report;
-    });
+    };
+    std::vector<SceneToWrite> written;
+    const bool with_scenes = update_scenes && to != code && !references.empty();
+    const Applied applied =
+        with_scenes
+            ? applyProjectEdit(
+                  expected, fmt::format("recode {} -> {}", code, to), apply,
+                  [&](const Catalogue&) { return planSceneRecode(project.wire(), code, to); },
+                  written)
+            : applyEdit(expected, apply);
     json changed = json::array();
-    json errors = json::array();
-    if (update_scenes && to != code && !references.empty()) {
-      // The catalogue is saved first: a scene that fails to update still
-      // names a code that its joints can be pointed back to with recode.
-      const ReferenceScan result = recodeReferences(project.wire(), code, to);
-      changed = referencesJson(result.references);
-      for (const Diagnostic& d : result.diagnostics) errors.push_back(d.message);
+    for (const SceneToWrite& scene : written) {
+      for (const JointCodeChange& joint : scene.joints) {
+        changed.push_back({{"scene", relative(scene.path)}, {"joint", joint.joint}, {"code", to}});
+      }
+    }
+    if (with_scenes) {
       std::lock_guard lock(preview_mutex);
       previews.clear();
     }
@@ -628,7 +676,7 @@ struct BulgeServer::State {
              {{"definition", json::parse(definitionToJson(*findDefinition(applied.catalogue, to)))},
               {"version", versionToken(applied.state)},
               {"scenes_updated", changed},
-              {"scene_errors", errors}});
+              {"scene_errors", json::array()}});
   }
 
   void deleteBulge(const httplib::Request& req, httplib::Response& res) {
