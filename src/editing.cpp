@@ -46,7 +46,7 @@ std::optional<std::string> codeInUse(const Catalogue& catalogue, std::int64_t co
     }
   }
   if (const SkippedText* skipped = findSkipped(catalogue, code)) {
-    const int line = skipped->source ? skipped->source->line : skipped->reason.line;
+    const std::int64_t line = skipped->source ? skipped->source->line : skipped->reason.line;
     return fmt::format(
         "bulge code {} is reserved by the definition{} at line {}, which could not be read ({}); "
         "fix or remove it first",

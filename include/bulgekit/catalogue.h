@@ -43,7 +43,7 @@ struct Section {
 struct SourceSpan {
   std::size_t offset = 0;
   std::size_t size = 0;
-  int line = 1;  // the line it starts on, from 1
+  std::int64_t line = 1;  // the line it starts on, from 1 (64-bit, as Diagnostic::line)
   bool operator==(const SourceSpan&) const = default;
 };
 
