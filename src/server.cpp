@@ -622,9 +622,19 @@ struct BulgeServer::State {
       throw HttpError{400, "field 'name' must be a string"};
     }
     const std::string name = body["name"].get<std::string>();
+    const bool confirmed = flagField(body, "confirm");
+    const std::vector<SceneReference> references =
+        referencesTo(scanReferences(project.wire()), code);
     const Applied applied = applyEdit(expected, [&](Catalogue& catalogue) {
-      indexOf(catalogue, code);
-      return renameDefinition(catalogue, code, name);
+      const std::string old_name = catalogue.definitions[indexOf(catalogue, code)].name;
+      EditReport report = renameDefinition(catalogue, code, name);
+      // As `bulge rename` asks (docs/editing.md): every change to a
+      // referenced definition is confirmed, its name too.
+      if (report.ok()) {
+        requireConfirm(references, confirmed,
+                       fmt::format("renaming \"{}\" (code {}) to \"{}\"", old_name, code, name));
+      }
+      return report;
     });
     sendJson(
         res, 200,

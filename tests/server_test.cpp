@@ -601,8 +601,14 @@ TEST_F(ServerTest, UpdatingAReferencedDefinitionNeedsConfirmation) {
 }
 
 TEST_F(ServerTest, RenamesAndRecodesWithTheScenes) {
-  const Reply renamed =
+  // A scene references code 2: as `bulge rename` asks, the rename waits for a confirmation.
+  const Reply ask_rename =
       send("POST", "/api/bulges/2/rename", {{"version", version()}, {"name", "Big Biceps"}});
+  expectJsonError(ask_rename, 428);
+  EXPECT_EQ(ask_rename.js()["references"].size(), 1u);
+  EXPECT_EQ(onDisk(2).name, "Biceps");
+  const Reply renamed = send("POST", "/api/bulges/2/rename",
+                             {{"version", version()}, {"name", "Big Biceps"}, {"confirm", true}});
   ASSERT_EQ(renamed.status, 200) << renamed.body;
   EXPECT_EQ(onDisk(2).name, "Big Biceps");
   const Reply bad_name =
@@ -684,8 +690,9 @@ TEST_F(HandMadeServerTest, EveryRouteRewritesOnlyTheDefinitionItEdits) {
                                       "0.000000 0.000000 0.000000\r\n1.000000 1.000000 0.500000"));
 
   resetCatalogue();
-  const Reply renamed =
-      send("POST", "/api/bulges/2/rename", {{"version", version()}, {"name", "A"}});
+  // Code 2 is referenced by the fixture's scene: confirmed, as `bulge rename --yes`.
+  const Reply renamed = send("POST", "/api/bulges/2/rename",
+                             {{"version", version()}, {"name", "A"}, {"confirm", true}});
   ASSERT_EQ(renamed.status, 200) << renamed.body;
   // The warning of `bulge rename`.
   EXPECT_EQ(renamed.js()["warnings"], json::array({"another bulge is also named \"A\" (code 1)"}));
@@ -749,7 +756,8 @@ TEST_F(HandMadeServerTest, TheCliAndTheApiMakeTheSameFile) {
 
   const auto ok = [](const Reply& reply) { EXPECT_LT(reply.status, 300) << reply.body; };
   ok(send("POST", "/api/bulges", {{"version", version()}, {"definition", newDefinition("D")}}));
-  ok(send("POST", "/api/bulges/2/rename", {{"version", version()}, {"name", "Bee"}}));
+  ok(send("POST", "/api/bulges/2/rename",
+          {{"version", version()}, {"name", "Bee"}, {"confirm", true}}));
   Definition c = onDisk(3);
   c.sections[1].keypoints = {{0, 0, 0}, {1, 1, 0.5}};
   ok(send("PUT", "/api/bulges/3", {{"version", version()}, {"definition", definitionJson(c)}}));

@@ -70,7 +70,8 @@ export const api = {
   create: (definition, version) => request('POST', '/api/bulges', { definition, version }),
   update: (code, definition, version, confirm) =>
     request('PUT', `/api/bulges/${code}`, { definition, version, confirm }),
-  rename: (code, name, version) => request('POST', `/api/bulges/${code}/rename`, { name, version }),
+  rename: (code, name, version, confirm) =>
+    request('POST', `/api/bulges/${code}/rename`, { name, version, confirm }),
   recode: (code, to, version, confirm) =>
     request('POST', `/api/bulges/${code}/recode`, { code: to, version, confirm }),
   remove: (code, version, confirm) => request('DELETE', `/api/bulges/${code}`, { version, confirm }),

@@ -283,17 +283,33 @@ async function renameDefinition() {
   const name = await dialog({ title: 'Rename definition', message: `New name for code ${state.code}:`,
     input: state.saved.name, ok: 'Rename', validate: nameProblem, warn: nameWarning(state.code) });
   if (name === null) return;
-  try {
-    const done = await api.rename(state.code, name, state.version);
-    state.version = done.version;
-    state.draft.name = name;
-    await loadListing();
-    await choose(state.code, { keepDraft: true });
-    const warned = warningsOf(done);
-    banner(`Renamed to “${name}”.${warned}`, warned ? 'warn' : 'ok');
-  } catch (e) {
-    if (e.status === 409) return staleRefused();
-    reportError(e, 'Cannot rename');
+  let confirm = false;
+  for (;;) {
+    try {
+      const done = await api.rename(state.code, name, state.version, confirm);
+      state.version = done.version;
+      state.draft.name = name;
+      await loadListing();
+      await choose(state.code, { keepDraft: true });
+      const warned = warningsOf(done);
+      banner(`Renamed to “${name}”.${warned}`, warned ? 'warn' : 'ok');
+      return;
+    } catch (e) {
+      // As `bulge rename` asks: a referenced definition is renamed only once confirmed.
+      if (e.status === 428 && !confirm) {
+        const go = await dialog({
+          title: 'Rename a referenced definition?',
+          message: `Code ${state.code} is used by these joints; they keep the code, and the catalogue names it “${name}”:`,
+          items: e.body.references.map(describeRef), ok: 'Rename',
+        });
+        if (!go) return;
+        confirm = true;
+        continue;
+      }
+      if (e.status === 409) return staleRefused();
+      reportError(e, 'Cannot rename');
+      return;
+    }
   }
 }
 
