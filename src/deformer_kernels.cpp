@@ -739,11 +739,12 @@ BULGEKIT_AVX512 inline Soa3 loadPositionsSoa(const SoaConstants& c, const float*
 }
 
 template <bool kNormals>
-BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const ExpandedMatrices<16>& matrices,
-                                       const float* weights, const float* positions,
-                                       const float* normals, const FieldRef* refs,
-                                       std::uint32_t refs_count, const float* amounts,
-                                       std::size_t k, float* out, float* nout) {
+BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palette,
+                                       const std::uint16_t* joints, const float* weights,
+                                       const float* positions, const float* normals,
+                                       const FieldRef* refs, std::uint32_t refs_count,
+                                       const float* amounts, std::size_t k, float* out,
+                                       float* nout) {
   // Slot s of the sixteen vertices, one register per slot.
   const __m512 w0 = _mm512_loadu_ps(weights);
   const __m512 w1 = _mm512_loadu_ps(weights + 16);
@@ -760,8 +761,8 @@ BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const ExpandedMatr
   const Soa3 p = loadPositionsSoa(c, positions, refs, refs_count, amounts, k);
   Soa3 o{};
   for (int s = 0; s < 4; ++s) {
-    const float(*m)[16] = matrices.element + 12 * s;
-    auto e = [m](int i) BULGEKIT_AVX512 { return _mm512_load_ps(m[i]); };
+    const float* m = palette + 16 * std::size_t{joints[s]};
+    auto e = [m](int i) BULGEKIT_AVX512 { return _mm512_set1_ps(m[4 * (i / 3) + i % 3]); };
     // Row r of P_s · (x, y, z, 1), then weighted into the sum.
     __m512 row[3];
     for (int r = 0; r < 3; ++r) {
@@ -782,8 +783,8 @@ BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const ExpandedMatr
     const Soa3 n = loadNormalsSoa(c, normals, refs, refs_count, amounts, k);
     Soa3 q{};
     for (int s = 0; s < 4; ++s) {
-      const float(*m)[16] = matrices.element + 12 * s;
-      auto e = [m](int i) BULGEKIT_AVX512 { return _mm512_load_ps(m[i]); };
+      const float* m = palette + 16 * std::size_t{joints[s]};
+      auto e = [m](int i) BULGEKIT_AVX512 { return _mm512_set1_ps(m[4 * (i / 3) + i % 3]); };
       __m512 row[3];
       for (int r = 0; r < 3; ++r) {
         row[r] = _mm512_fmadd_ps(e(r), n.x,
@@ -812,7 +813,6 @@ BULGEKIT_AVX512 void avx512Pieces(const FrameLayout& layout, const float* palett
                                   float* positions_out, float* normals_out) {
   const Avx512Constants c = avx512Constants();
   const SoaConstants soa = soaConstants();
-  ExpandedMatrices<16> matrices;
   for (std::size_t p = first; p < last; ++p) {
     const Piece& piece = layout.pieces[p];
     const FieldRef* refs = layout.field_refs.data() + piece.refs_begin;
@@ -832,10 +832,9 @@ BULGEKIT_AVX512 void avx512Pieces(const FrameLayout& layout, const float* palett
     std::size_t k = 0;
     while (k + 16 <= count) {
       if (kInfluences == 4 && sameJoints16(joints + k * kInfluences)) {
-        soaGroup16<kNormals>(soa, expandMatrices(matrices, palette, joints + k * kInfluences),
-                             weights + k * kInfluences, positions + 3 * k, normals + 3 * k, refs,
-                             piece.refs_count, amounts, k, out + 3 * k,
-                             kNormals ? nout + 3 * k : nullptr);
+        soaGroup16<kNormals>(soa, palette, joints + k * kInfluences, weights + k * kInfluences,
+                             positions + 3 * k, normals + 3 * k, refs, piece.refs_count, amounts, k,
+                             out + 3 * k, kNormals ? nout + 3 * k : nullptr);
       } else {
         for (std::size_t g = 0; g < 16; g += 4) group4(k + g);
       }
