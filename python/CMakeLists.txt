@@ -19,3 +19,5 @@ add_custom_command(TARGET bulgekit_python POST_BUILD
   COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/bulgekit.pyi
           ${CMAKE_BINARY_DIR}/python/bulgekit.pyi)
 add_custom_target(python DEPENDS bulgekit_python)
+# The interpreter the module is built for, for its tests (tests/CMakeLists.txt).
+set(BULGEKIT_PYTHON_EXECUTABLE ${Python_EXECUTABLE} CACHE INTERNAL "python3 of the module")

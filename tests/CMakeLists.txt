@@ -42,7 +42,7 @@ endforeach()
 # built for), when the module is built.
 if(TARGET bulgekit_python)
   add_test(NAME python.pytest
-           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+           COMMAND ${BULGEKIT_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(python.pytest PROPERTIES TIMEOUT 600 ENVIRONMENT
     "PYTHONPATH=${PROJECT_BINARY_DIR}/python;BULGE=$<TARGET_FILE:bulge>;SOURCE_DIR=${PROJECT_SOURCE_DIR};WORK_ROOT=${CMAKE_CURRENT_BINARY_DIR}/python-work")
 endif()
