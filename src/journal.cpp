@@ -55,25 +55,11 @@ constexpr int kExitAsKilled = 75;
 
 JournalFaults journalFaults() {
   JournalFaults faults;
-  const char* spec = std::getenv(std::string(kFaultEnvironment).c_str());
-  if (spec == nullptr) return faults;
-  std::string_view rest(spec);
-  while (!rest.empty()) {
-    const std::size_t comma = rest.find(',');
-    const std::string_view item = rest.substr(0, comma);
-    rest = comma == std::string_view::npos ? std::string_view() : rest.substr(comma + 1);
-    constexpr std::string_view kSceneWriteFail = "scene_write_fail:";
-    if (item.starts_with(kSceneWriteFail)) {
-      std::size_t n = 0;
-      const std::string_view number = item.substr(kSceneWriteFail.size());
-      const auto [end, ec] = std::from_chars(number.data(), number.data() + number.size(), n);
-      if (ec == std::errc() && end == number.data() + number.size()) faults.scene_write_fail = n;
-    } else if (constexpr std::string_view kExitAfter = "journal_exit_after:";
-               item.starts_with(kExitAfter)) {
-      std::size_t n = 0;
-      const std::string_view number = item.substr(kExitAfter.size());
-      const auto [end, ec] = std::from_chars(number.data(), number.data() + number.size(), n);
-      if (ec == std::errc() && end == number.data() + number.size()) faults.exit_after = n;
+  for (const std::string_view item : posix::faultItems()) {
+    if (const auto n = posix::faultNumber(item, "scene_write_fail:")) {
+      faults.scene_write_fail = static_cast<std::size_t>(*n);
+    } else if (const auto after = posix::faultNumber(item, "journal_exit_after:")) {
+      faults.exit_after = static_cast<std::size_t>(*after);
     } else if (item == "catalogue_write_fail") {
       faults.catalogue_write_fail = true;
     }

@@ -28,45 +28,6 @@ std::string quoted(const fs::path& path) {
   return fmt::format("'{}'", path.string());
 }
 
-class Fd {
- public:
-  Fd() = default;
-  explicit Fd(int fd) : fd_(fd) {}
-  Fd(Fd&& other) noexcept : fd_(std::exchange(other.fd_, -1)) {}
-  Fd& operator=(Fd&& other) noexcept {
-    if (this != &other) {
-      reset();
-      fd_ = std::exchange(other.fd_, -1);
-    }
-    return *this;
-  }
-  Fd(const Fd&) = delete;
-  Fd& operator=(const Fd&) = delete;
-  ~Fd() { reset(); }
-
-  [[nodiscard]] int get() const { return fd_; }
-  [[nodiscard]] bool valid() const { return fd_ >= 0; }
-  // close() reports write-back errors on some file systems, so the writer checks it.
-  int close() {
-    const int result = ::close(std::exchange(fd_, -1));
-    return result == 0 ? 0 : errno;
-  }
-
- private:
-  void reset() {
-    if (fd_ >= 0) ::close(std::exchange(fd_, -1));
-  }
-  int fd_ = -1;
-};
-
-int openRetrying(const char* path, int flags, mode_t mode = 0) {
-  int fd;
-  do {
-    fd = ::open(path, flags | O_CLOEXEC, mode);
-  } while (fd < 0 && errno == EINTR);
-  return fd;
-}
-
 std::string notRegular(mode_t mode) {
   if (S_ISDIR(mode)) return "it is a folder";
   return fmt::format("it is {}, not a regular file", fileKind(mode));
@@ -95,6 +56,36 @@ constexpr std::string_view kDigits = "0123456789";
 constexpr std::string_view kHex = "0123456789abcdef";
 
 }  // namespace
+
+int openRetrying(const char* path, int flags, mode_t mode) {
+  int fd;
+  do {
+    fd = ::open(path, flags | O_CLOEXEC, mode);
+  } while (fd < 0 && errno == EINTR);
+  return fd;
+}
+
+std::vector<std::string_view> faultItems() {
+  std::vector<std::string_view> items;
+  const char* spec = std::getenv("BULGEKIT_FAULT");
+  if (spec == nullptr) return items;
+  std::string_view rest(spec);
+  while (!rest.empty()) {
+    const std::size_t comma = rest.find(',');
+    items.push_back(rest.substr(0, comma));
+    rest = comma == std::string_view::npos ? std::string_view() : rest.substr(comma + 1);
+  }
+  return items;
+}
+
+std::optional<std::uint64_t> faultNumber(std::string_view item, std::string_view prefix) {
+  if (!item.starts_with(prefix)) return std::nullopt;
+  const std::string_view number = item.substr(prefix.size());
+  std::uint64_t value = 0;
+  const auto [end, ec] = std::from_chars(number.data(), number.data() + number.size(), value);
+  if (ec != std::errc() || end != number.data() + number.size()) return std::nullopt;
+  return value;
+}
 
 std::string fileKind(mode_t mode) {
   if (S_ISREG(mode)) return "a regular file";
@@ -130,7 +121,7 @@ RegularFileRead readRegularFile(const fs::path& path, std::uint64_t max_bytes, L
   if (!S_ISREG(before.st_mode)) return fail(notRegular(before.st_mode), 0);
   // O_NONBLOCK: should a FIFO take the file's place meanwhile, the open still returns at once.
   const int flags = O_RDONLY | O_NONBLOCK | O_NOCTTY | (links == Links::kRefuse ? O_NOFOLLOW : 0);
-  Fd fd(openRetrying(path.c_str(), flags));
+  UniqueFd fd(openRetrying(path.c_str(), flags));
   if (!fd.valid()) {
     if (errno == ELOOP && links == Links::kRefuse) {
       return fail("it is a symbolic link, and this file is never read through one", ELOOP);
@@ -202,21 +193,9 @@ WriteTarget resolveWriteTarget(const fs::path& path) {
 
 Faults faultsFromEnvironment() {
   Faults faults;
-  const char* spec = std::getenv("BULGEKIT_FAULT");
-  if (spec == nullptr) return faults;
-  std::string_view rest(spec);
-  while (!rest.empty()) {
-    const std::size_t comma = rest.find(',');
-    const std::string_view item = rest.substr(0, comma);
-    rest = comma == std::string_view::npos ? std::string_view() : rest.substr(comma + 1);
-    constexpr std::string_view kWriteFailAfter = "write_fail_after:";
-    if (item.starts_with(kWriteFailAfter)) {
-      std::uint64_t bytes = 0;
-      const std::string_view number = item.substr(kWriteFailAfter.size());
-      const auto [end, ec] = std::from_chars(number.data(), number.data() + number.size(), bytes);
-      if (ec == std::errc() && end == number.data() + number.size()) {
-        faults.write_fail_after = bytes;
-      }
+  for (const std::string_view item : faultItems()) {
+    if (const auto bytes = faultNumber(item, "write_fail_after:")) {
+      faults.write_fail_after = *bytes;
     } else if (item == "fsync_fail") {
       faults.fsync_fail = true;
     } else if (item == "readonly") {
@@ -255,7 +234,7 @@ std::vector<fs::path> removeLeftoverTemporaries(const fs::path& dir, std::string
     const fs::path& entry = it->path();
     if (!isTemporaryName(entry.filename().string(), name)) continue;
     // O_NOFOLLOW and the type check: only a file of ours is ever removed, never through a link.
-    Fd fd(openRetrying(entry.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_NOCTTY));
+    UniqueFd fd(openRetrying(entry.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_NOCTTY));
     if (!fd.valid()) continue;
     struct stat st {};
     if (::fstat(fd.get(), &st) != 0 || !S_ISREG(st.st_mode)) continue;
@@ -277,13 +256,13 @@ namespace {
 // One write's temporary file: created, locked, filled and flushed, or an error.
 struct Temporary {
   fs::path path;
-  Fd fd;  // open and flock'ed until the temporary is renamed or removed
+  UniqueFd fd;  // open and flock'ed until the temporary is renamed or removed
   std::string detail;
   int error_number = 0;
   [[nodiscard]] bool ok() const { return detail.empty(); }
   void discard() {
     if (!path.empty()) ::unlink(path.c_str());
-    fd = Fd();
+    fd = UniqueFd();
   }
 };
 
@@ -324,8 +303,8 @@ Temporary createTemporary(const fs::path& target, const struct stat* previous,
   for (int attempt = 0; attempt < 100; ++attempt) {
     out.path = dir / fmt::format(".{}.tmp.{}.{:016x}", target.filename().string(), ::getpid(),
                                  randomBits());
-    out.fd =
-        Fd(openRetrying(out.path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW, open_mode));
+    out.fd = UniqueFd(
+        openRetrying(out.path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW, open_mode));
     if (!out.fd.valid()) {
       if (errno == EEXIST) continue;
       const int error = errno;
@@ -343,7 +322,7 @@ Temporary createTemporary(const fs::path& target, const struct stat* previous,
     }
     if (st.st_nlink > 0) break;
     // A cleaner took it for a leftover between our open and our lock: start over.
-    out.fd = Fd();
+    out.fd = UniqueFd();
     out.path.clear();
   }
   if (!out.fd.valid()) {
@@ -399,7 +378,7 @@ void fillTemporary(Temporary& temporary, std::string_view bytes, const Faults& f
 }
 
 std::optional<int> fsyncFolder(const fs::path& dir) {
-  Fd fd(openRetrying(dir.c_str(), O_RDONLY | O_DIRECTORY));
+  UniqueFd fd(openRetrying(dir.c_str(), O_RDONLY | O_DIRECTORY));
   if (!fd.valid()) return errno;
   // Some file systems cannot flush a folder; the rename is then as durable as they allow.
   if (::fsync(fd.get()) != 0 && errno != EINVAL) return errno;
@@ -411,7 +390,7 @@ std::optional<int> fsyncFolder(const fs::path& dir) {
 // cleaner takes it for a leftover in between.
 std::optional<std::pair<std::string, int>> commit(Temporary& temporary, const fs::path& target,
                                                   bool replace, bool& created) {
-  Fd hold(::fcntl(temporary.fd.get(), F_DUPFD_CLOEXEC, 0));
+  UniqueFd hold(::fcntl(temporary.fd.get(), F_DUPFD_CLOEXEC, 0));
   if (const int error = temporary.fd.close(); error != 0) {
     temporary.discard();
     return std::pair{fmt::format("cannot write the temporary file {}: {}", quoted(temporary.path),

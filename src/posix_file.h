@@ -12,15 +12,61 @@
 
 #include <sys/stat.h>
 #include <sys/types.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace bulgekit::posix {
+
+// An open file descriptor, closed when it goes.
+class UniqueFd {
+ public:
+  UniqueFd() = default;
+  explicit UniqueFd(int fd) : fd_(fd) {}
+  UniqueFd(UniqueFd&& other) noexcept : fd_(std::exchange(other.fd_, -1)) {}
+  UniqueFd& operator=(UniqueFd&& other) noexcept {
+    if (this != &other) {
+      reset();
+      fd_ = std::exchange(other.fd_, -1);
+    }
+    return *this;
+  }
+  UniqueFd(const UniqueFd&) = delete;
+  UniqueFd& operator=(const UniqueFd&) = delete;
+  ~UniqueFd() { reset(); }
+
+  [[nodiscard]] int get() const { return fd_; }
+  [[nodiscard]] bool valid() const { return fd_ >= 0; }
+  // close() reports write-back errors on some file systems, so the writer checks it.
+  int close() {
+    const int result = ::close(std::exchange(fd_, -1));
+    return result == 0 ? 0 : errno;
+  }
+
+ private:
+  void reset() {
+    if (fd_ >= 0) ::close(std::exchange(fd_, -1));
+  }
+  int fd_ = -1;
+};
+
+// open(2) with O_CLOEXEC, again while a signal interrupts it.
+[[nodiscard]] int openRetrying(const char* path, int flags, mode_t mode = 0);
+
+// The items of the BULGEKIT_FAULT test hook (docs/projects.md), comma-separated, in order;
+// empty when the variable is not set. Each writer reads the items it knows.
+[[nodiscard]] std::vector<std::string_view> faultItems();
+// The number N of an item `PREFIXN` (e.g. "write_fail_after:" and "write_fail_after:100");
+// nullopt when the item has another prefix or N is not a whole number.
+[[nodiscard]] std::optional<std::uint64_t> faultNumber(std::string_view item,
+                                                       std::string_view prefix);
 
 // The largest catalogue read (docs/projects.md): far beyond any real one, small enough that a
 // huge file is refused before it is read into memory.
