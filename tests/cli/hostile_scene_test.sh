@@ -162,8 +162,10 @@ for name in traversal traversal_encoded linked image_secret image_linked image_z
     [ "$command" = bake ] && output="$outdir/$name.$command.glb"
     trace="$work/$name.$command.trace"
     # timeout only guards against a run that never ends (the /dev/zero image once did).
-    run timeout 120 strace -f -qq -e trace=open,openat -o "$trace" \
-      "$BULGE" "$command" "$scene" -o "$output"
+    # Under the sanitizer build, LeakSanitizer cannot stop the world of a
+    # process strace already traces; leaks are checked by the runs without it.
+    run timeout 120 env ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" \
+      strace -f -qq -e trace=open,openat -o "$trace" "$BULGE" "$command" "$scene" -o "$output"
     [ "$status" != 124 ] || fail "$command $name.gltf did not finish"
     [ "$status" = 1 ] || fail "$command $name.gltf exited $status, expected 1; stderr: [$err]"
     assert_contains "$err" "$scene: error: " "$command $name.gltf"
