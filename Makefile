@@ -9,6 +9,12 @@ FUZZ_TIME   ?= 60
 # (enough for the sanitizers' stack traces), as it is the slowest to compile.
 ASAN_FLAGS  ?= -O1 -g1
 CTEST_FLAGS ?= --output-on-failure -j $(JOBS)
+# ccache (CMakeLists.txt) keys objects on the compiler's command line: with the
+# paths inside this clone made relative, and the build folder left out of the
+# sanitizer build's debug-info key, a fresh clone anywhere reuses the objects
+# an earlier clone compiled from the same sources.
+export CCACHE_BASEDIR ?= $(CURDIR)
+export CCACHE_NOHASHDIR ?= 1
 
 .PHONY: all setup configure build python asan test test-release test-asan demo bench fuzz format format-check clean
 
