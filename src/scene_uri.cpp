@@ -61,9 +61,9 @@ bool insideARoot(const SceneRoots& roots, const fs::path& path) {
 }
 
 std::string where(const SceneRoots& roots) {
-  std::string out = "the scene's folder " + quoteValue(roots.folder.string());
+  std::string out = "the scene's folder " + quotePath(roots.folder);
   if (roots.project && *roots.project != roots.folder) {
-    out += " and its project " + quoteValue(roots.project->string());
+    out += " and its project " + quotePath(*roots.project);
   }
   return out;
 }
@@ -184,14 +184,14 @@ UriResolution resolveSceneUri(std::string_view uri, const SceneRoots& roots) {
   }
   if (!insideARoot(roots, canonical)) {
     return refused("is refused: it resolves (through a symbolic link) to " +
-                   quoteValue(canonical.string()) + ", outside " + where(roots));
+                   quotePath(canonical) + ", outside " + where(roots));
   }
   struct stat status {};
   if (::stat(canonical.c_str(), &status) != 0) {
     const int error_number = errno;
     UriResolution resolution =
         refused(error_number == ENOENT
-                    ? "names no file (there is no " + quoteValue(canonical.string()) + ")"
+                    ? "names no file (there is no " + quotePath(canonical) + ")"
                     : "cannot be read: " + std::string(std::strerror(error_number)));
     resolution.missing = error_number == ENOENT || error_number == ENOTDIR;
     return resolution;
@@ -232,9 +232,11 @@ ResourceRead readSceneResource(std::string_view uri, const SceneRoots& roots,
   return read;
 }
 
-std::string quoteValue(std::string_view value) {
-  constexpr std::size_t kLimit = 80;  // characters of the value shown, escapes included
-  constexpr std::size_t kCut = 70;    // shown before "..." when it is longer
+namespace {
+
+// `limit` characters of the value shown, escapes included; when it is longer, `cut` of them
+// before "...".
+std::string quoteEscaped(std::string_view value, std::size_t limit, std::size_t cut) {
   static constexpr char kHex[] = "0123456789abcdef";
   const auto escaped = [](unsigned char c) -> std::string {
     switch (c) {
@@ -257,7 +259,7 @@ std::string quoteValue(std::string_view value) {
   bool fits = true;
   for (const char c : value) {
     whole += escaped(static_cast<unsigned char>(c));
-    if (whole.size() > kLimit) {
+    if (whole.size() > limit) {
       fits = false;
       break;
     }
@@ -267,7 +269,7 @@ std::string quoteValue(std::string_view value) {
   std::size_t i = 0;
   for (; i < value.size(); ++i) {
     const std::string next = escaped(static_cast<unsigned char>(value[i]));
-    if (shown.size() + next.size() > kCut) break;
+    if (shown.size() + next.size() > cut) break;
     shown += next;
   }
   // Not in the middle of a UTF-8 sequence.
@@ -276,6 +278,16 @@ std::string quoteValue(std::string_view value) {
     shown.pop_back();
   }
   return "'" + shown + "...' (" + std::to_string(value.size()) + " bytes)";
+}
+
+}  // namespace
+
+std::string quoteValue(std::string_view value) { return quoteEscaped(value, 80, 70); }
+
+std::string quotePath(const std::filesystem::path& path) {
+  // PATH_MAX on Linux: a path the system can open is never cut; only one built from a
+  // stranger's uri that no file could have is.
+  return quoteEscaped(path.native(), 4096, 4000);
 }
 
 }  // namespace bulgekit

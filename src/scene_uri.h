@@ -85,4 +85,9 @@ struct ResourceRead {
 // characters escaped (\n, \xHH), and when it is longer, the first ~70 then "...' (N bytes)".
 [[nodiscard]] std::string quoteValue(std::string_view value);
 
+// A path in single quotes for a diagnostic, escaped as quoteValue() does but whole: the user
+// must be able to find the file it names however deep its folder is (docs/security.md). Only a
+// path longer than the system's PATH_MAX (4096), which no file can have, is cut.
+[[nodiscard]] std::string quotePath(const std::filesystem::path& path);
+
 }  // namespace bulgekit

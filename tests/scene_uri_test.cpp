@@ -112,6 +112,17 @@ TEST(QuoteValue, ShortValuesWholeLongOnesCutWithTheirSize) {
       "'xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx...' (109 bytes)");
 }
 
+TEST(QuotePath, PathsAreWholeHoweverDeepEscapedLikeValues) {
+  // CI clones into deeper folders than a developer's: a path that names the file at fault is
+  // never cut (issue: the message once showed "/check/work/main/build-asan/...").
+  const std::string deep = "/" + std::string(300, 'd') + "/wire/nothing.bin";
+  EXPECT_EQ(quotePath(deep), "'" + deep + "'");
+  EXPECT_EQ(quotePath("/a\nb/c'd"), "'/a\\nb/c\\'d'");
+  // Only a path no file can have (longer than PATH_MAX) is cut, with its size.
+  const std::string impossible = "/" + std::string(5000, 'p');
+  EXPECT_NE(quotePath(impossible).find("...' (5001 bytes)"), std::string::npos);
+}
+
 // --- on real folders -----------------------------------------------------------------------
 
 struct Tree {
