@@ -102,6 +102,8 @@ if(BULGEKIT_PYTHON AND NOT BULGEKIT_SANITIZE AND NOT BULGEKIT_FUZZ)
   add_subdirectory(python)
 endif()
 
+add_subdirectory(blender)
+
 if(BULGEKIT_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -16,7 +16,7 @@ CTEST_FLAGS ?= --output-on-failure -j $(JOBS)
 export CCACHE_BASEDIR ?= $(CURDIR)
 export CCACHE_NOHASHDIR ?= 1
 
-.PHONY: all setup configure build python asan test test-release test-asan demo bench fuzz format format-check clean
+.PHONY: all setup configure build python blender-addon asan test test-release test-asan demo bench fuzz format format-check clean
 
 all: build
 
@@ -32,6 +32,10 @@ build: configure
 # The Python module alone, into $(BUILD)/python/ (docs/python.md).
 python: configure
 	@cmake --build $(BUILD) -j $(JOBS) --target python
+
+# The Blender add-on alone, as $(BUILD)/bulgekit_blender.zip (docs/blender.md).
+blender-addon: configure
+	@cmake --build $(BUILD) -j $(JOBS) --target blender-addon
 
 asan: setup
 	@CC=clang CXX=clang++ cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=$(ASAN_FLAGS)" -DBULGEKIT_SANITIZE=ON -DBULGEKIT_BENCH=OFF >/dev/null

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# The Blender add-on end to end, headless (tests/blender/addon_test.py; docs/blender.md):
+# installed from build/bulgekit_blender.zip into a temporary user scripts folder, it assigns,
+# bakes, imports, drives the bulge shape keys live, and matches bulge deform.
+set -euo pipefail
+source "$SOURCE_DIR/tests/cli/lib.sh"
+
+command -v blender >/dev/null || fail "blender is not installed (scripts/setup.sh installs it)"
+zip="$(dirname "$(dirname "$BULGE")")/bulgekit_blender.zip"
+[ -f "$zip" ] || fail "no add-on zip at $zip (it is part of the default build)"
+
+work="$WORK_ROOT/blender_addon"
+rm -rf "$work"
+mkdir -p "$work/scripts" "$work/config" "$work/bake"
+(cd "$work" && "$BULGE" demo demo >/dev/null)
+
+# Until bulge bake writes the runtime record itself (docs/runtime.md), the test adds it from
+# the glTF as its schema says; write_record.py leaves a bake that already holds one alone.
+cat >"$work/bulge_for_bake" <<WRAPPER
+#!/usr/bin/env bash
+set -e
+"$BULGE" "\$@"
+out=""
+while [ \$# -gt 0 ]; do [ "\$1" = -o ] && out="\$2"; shift; done
+[ -n "\$out" ] && python3 "$SOURCE_DIR/tests/blender/write_record.py" "\$out"
+WRAPPER
+chmod +x "$work/bulge_for_bake"
+
+run env BLENDER_USER_SCRIPTS="$work/scripts" BLENDER_USER_CONFIG="$work/config" \
+  blender -b --factory-startup --python-exit-code 1 \
+  --python "$SOURCE_DIR/tests/blender/addon_test.py" -- \
+  "$zip" "$work/bulge_for_bake" "$BULGE" "$work/demo" "$work/bake"
+echo "$out" | grep -E '^(driver of|shape key values|largest difference)' || true
+[ "$status" = 0 ] || fail "the Blender add-on test failed (exit $status)"$'\n'"$out"$'\n'"$err"
+assert_contains "$out" "blender add-on test passed"
