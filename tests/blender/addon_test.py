@@ -218,4 +218,51 @@ print("largest difference from bulge deform: %.3g over a largest bulge displacem
       "(%.4f %%)" % (worst, displacement, 100 * worst / displacement))
 check(worst <= 1e-3 * displacement, "Blender's live bulge differs from bulge deform by %.4f %% "
       "of the largest bulge displacement (at most 0.1 %%)" % (100 * worst / displacement))
+
+# --- the importer's bone orientations: the drivers hold for each bone_heuristic -------------
+# `bulge bake` of the demo arm as bulge demo wrote it (its joints are not oriented along the
+# bone, so the heuristics disagree on the bones' Y axes), imported three ways, the elbow
+# turned by the same armature-space rotation; the shoulder's bulge must be the deformer's A
+# computed here from that rotation (factor 1, angle 90, the elbow's bone
+# along +X).
+from mathutils import Matrix  # noqa: E402
+
+demo_bake = os.path.join(WORK, "demo_bulged.glb")
+run = subprocess.run([BULGE_FOR_BAKE, "bake", os.path.join(PROJECT, "wire", "arm.gltf"),
+                      "-o", demo_bake, "--project", PROJECT], capture_output=True, text=True)
+check(run.returncode == 0, "bulge bake of the demo arm failed: " + run.stdout + run.stderr)
+turn = Matrix.Rotation(math.radians(62.0), 4, Vector((0.3, 0.2, 1.0)).normalized())
+bone_y_axes, amounts = [], []
+for heuristic in ("BLENDER", "TEMPERANCE", "FORTUNE"):
+    for o in list(bpy.data.objects):
+        bpy.data.objects.remove(o)
+    before = set(bpy.data.objects)
+    with bulgekit_blender.gltf_io.numpy_bool_alias():
+        bpy.ops.import_scene.gltf(filepath=demo_bake, bone_heuristic=heuristic)
+    mesh_object = next(o for o in bpy.data.objects if o.type == "MESH" and o not in before)
+    names = [n.get("name") for n in bulgekit_blender.gltf_io.read_gltf_json(demo_bake)["nodes"]]
+    check(live.make_live(mesh_object, names) == 1, "one driver on the demo arm")
+    demo_rig = live._mesh_armature(mesh_object)
+    demo_rig.animation_data.action = None
+    for track in demo_rig.animation_data.nla_tracks:
+        track.mute = True
+    for bone in demo_rig.pose.bones:  # the rest pose, whatever the animation left
+        bone.matrix_basis = Matrix.Identity(4)
+    elbow = demo_rig.pose.bones["elbow"]
+    bpy.context.view_layer.update()
+    head = elbow.matrix.translation.copy()
+    elbow.matrix = Matrix.Translation(head) @ turn @ Matrix.Translation(-head) @ elbow.matrix
+    bpy.context.evaluated_depsgraph_get().update()
+    bone_y_axes.append(tuple(round(v, 3) for v in
+                             demo_rig.data.bones["elbow"].matrix_local.to_3x3().col[1]))
+    amounts.append(mesh_object.data.shape_keys.key_blocks["bulge_shoulder_2"].value)
+along = Vector((1.0, 0.0, 0.0))  # the elbow's bone in the demo arm: glTF +X, Blender +X
+bend = along.angle(turn.to_3x3() @ along)
+expected = min(max(bend / math.radians(90.0), 0.0), 1.0)
+print("bone_heuristic BLENDER, TEMPERANCE, FORTUNE: elbow Y axes %s, shoulder bulge %s, "
+      "expected %.5f" % (bone_y_axes, [round(a, 5) for a in amounts], expected))
+check(len(set(bone_y_axes)) > 1, "the heuristics should orient the bones differently")
+check(all(abs(a - expected) < 1e-5 for a in amounts),
+      "the live bulge depends on the importer's bone_heuristic: %s, expected %.5f"
+      % (amounts, expected))
 print("blender add-on test passed")

@@ -30,6 +30,6 @@ run env BLENDER_USER_SCRIPTS="$work/scripts" BLENDER_USER_CONFIG="$work/config" 
   blender -b --factory-startup --python-exit-code 1 \
   --python "$SOURCE_DIR/tests/blender/addon_test.py" -- \
   "$zip" "$work/bulge_for_bake" "$BULGE" "$work/demo" "$work/bake"
-echo "$out" | grep -E '^(driver of|shape key values|largest difference)' || true
+echo "$out" | grep -E "^(driver of|shape key values|largest difference|bone_heuristic)" || true
 [ "$status" = 0 ] || fail "the Blender add-on test failed (exit $status)"$'\n'"$out"$'\n'"$err"
 assert_contains "$out" "blender add-on test passed"
