@@ -37,12 +37,17 @@ def read_record(mesh):
     return value
 
 
+# Blender keeps at most 255 characters of a driver's expression (and silently cuts the
+# rest); ten significant digits are far beyond the float32 the variables arrive in.
+MAX_EXPRESSION = 255
+
+
 def _number(value):
-    return repr(float(value))
+    return "%.10g" % float(value)
 
 
 def _term(coefficient, variable):
-    if abs(coefficient) < 1e-12:
+    if coefficient == 0.0:
         return None
     if coefficient == 1.0:
         return variable
@@ -51,46 +56,36 @@ def _term(coefficient, variable):
     return "%s*%s" % (_number(coefficient), variable)
 
 
-def _sum(terms):
-    terms = [t for t in terms if t]
-    if not terms:
-        return "0"
-    text = terms[0]
-    for t in terms[1:]:
-        text += t if t.startswith("-") else "+" + t
-    return "(%s)" % text
-
-
 def bend_expression(axis):
-    """φ of the deformer from the driver bone's local rotation quaternion (w, x, y, z),
+    """φ / 2 of the deformer, from the driver bone's local rotation quaternion (w, x, y, z),
     the driver variables `w`, `x`, `y`, `z`.
 
     The deformer's Q = inverse(S_P)·S_D is, in Blender, rest_D · basis_D · rest_D⁻¹ (the
     armature's pose and rest matrices cancel), so φ is the angle through which the local
-    rotation q = (w, v) turns the bone-local axis b = rest_D⁻¹·a_D. For a unit quaternion,
-    |b × Q b| / (b · Q b) = tan φ with sin(φ/2) = |v × b| and cos(φ/2)² = w² + (v·b)², so
-    φ = 2·atan2(|v × b|, sqrt(w² + (v·b)²)), exact near 0 and 180 degrees. Without an axis
-    (whole-angle mode), φ = 2·atan2(|v|, |w|)."""
-    if axis is None:
-        return "2*atan2(sqrt(x*x+y*y+z*z),abs(w))"
-    bx, by, bz = axis
-    cross = [_sum([_term(bz, "y"), _term(-by, "z")]),
-             _sum([_term(bx, "z"), _term(-bz, "x")]),
-             _sum([_term(by, "x"), _term(-bx, "y")])]
-    squares = "+".join("%s*%s" % (c, c) for c in cross if c != "0") or "0"
-    along = _sum([_term(bx, "x"), _term(by, "y"), _term(bz, "z")])
-    cosine = "w*w" if along == "0" else "w*w+%s*%s" % (along, along)
-    return "2*atan2(sqrt(%s),sqrt(%s))" % (squares, cosine)
+    rotation q = (w, v) turns the bone-local axis b = rest_D⁻¹·a_D. For a unit quaternion
+    and a unit b, sin(φ/2) = |v × b| and |v × b|² = |v|² − (v·b)², so
+    φ / 2 = asin(sqrt(|v|² − (v·b)²)): exact near 0 degrees (computed in double from the
+    quaternion as Blender reports it, with no cancellation against 1), and b appears only
+    in v·b, which keeps the expression short. Without an axis (whole-angle mode),
+    φ / 2 = asin(|v|)."""
+    squares = "x*x+y*y+z*z"
+    if axis is not None:
+        terms = [t for t in (_term(axis[0], "x"), _term(axis[1], "y"), _term(axis[2], "z"))
+                 if t]
+        along = terms[0] + "".join(t if t.startswith("-") else "+" + t for t in terms[1:])
+        squares += "-(%s)*(%s)" % (along, along)
+    return "asin(sqrt(clamp(%s,0,1)))" % squares
 
 
 def amount_expression(axis, factor, angle_degrees, scale):
     """The morph weight A·scale, A = factor·clamp(φ / angle, 0, 1) (factor when angle is 0),
-    as a simple expression (docs/deformer.md, "The amount")."""
+    as a simple expression (docs/deformer.md, "The amount"): φ / angle is written
+    (2 / angle) · (φ / 2), the constant folded."""
     weight = float(factor) * float(scale)
     if angle_degrees == 0:
         return _number(weight)
-    return "%s*clamp(%s/%s,0,1)" % (_number(weight), bend_expression(axis),
-                                    _number(math.radians(angle_degrees)))
+    return "%s*clamp(%s*%s,0,1)" % (_number(weight), _number(2.0 / math.radians(angle_degrees)),
+                                    bend_expression(axis))
 
 
 def bone_axis(armature, mesh_object, bone, axis):
@@ -172,8 +167,12 @@ def make_live(mesh_object, node_names=None):
             variable.targets[0].rotation_mode = "QUATERNION"
             variable.targets[0].transform_space = "LOCAL_SPACE"
         axis = bone_axis(armature, mesh_object, bone, target.get("axis"))
-        driver.expression = amount_expression(axis, target["factor"], target["angle"],
-                                              target.get("scale", 1.0))
+        expression = amount_expression(axis, target["factor"], target["angle"],
+                                       target.get("scale", 1.0))
+        if len(expression) > MAX_EXPRESSION:
+            raise RuntimeError("driver of %r would be %d characters long; Blender keeps %d"
+                               % (name, len(expression), MAX_EXPRESSION))
+        driver.expression = expression
         if not driver.is_simple_expression:
             raise RuntimeError("driver of %r is not a simple expression: %s"
                                % (name, driver.expression))

@@ -1,14 +1,16 @@
 """Headless test of the Blender add-on (tests/cli/blender_addon_test.sh runs it):
 
     blender -b --factory-startup --python-exit-code 1 --python addon_test.py -- \
-        ZIP BULGE_FOR_BAKE BULGE PROJECT WORK
+        ZIP BULGE_FOR_BAKE BULGE WORK ARM_PROJECT [BCN_PROJECT]
 
-Installs the add-on from its zip into the user scripts folder the environment names,
-assigns bulges through its operators on the demo arm, bakes with the Bake operator, checks
-the live drivers (one per bulge shape key, simple expressions, Python auto-run off), then
-poses the driver bones by hand, with no action, and compares the evaluated mesh with
-`bulge deform` of the same poses (the posed armature exported with the poses as keyed
-frames), within 0.1 % of the largest bulge displacement."""
+Installs the add-on from its zip into the user scripts folder the environment names. For
+each character (the demo arm of `bulge demo`; BCN_Epileptic of assimp-testmodels when its
+project is given): assigns bulges through the add-on's operators, bakes with the Bake
+operator, checks the live drivers (one per bulge shape key, simple expressions, Python
+auto-run off), then poses the bones by hand, with no action, and compares every evaluated
+mesh with `bulge deform` of the same poses (the posed armature exported with the poses as
+keyed frames), within 0.1 % of the largest bulge displacement. Last, the drivers are checked
+under each bone orientation the glTF importer offers (bone_heuristic)."""
 
 import math
 import os
@@ -16,9 +18,11 @@ import subprocess
 import sys
 
 import bpy
-from mathutils import Quaternion, Vector, kdtree
+from mathutils import Matrix, Quaternion, Vector, kdtree
 
-ZIP, BULGE_FOR_BAKE, BULGE, PROJECT, WORK = sys.argv[sys.argv.index("--") + 1:]
+ARGS = sys.argv[sys.argv.index("--") + 1:]
+ZIP, BULGE_FOR_BAKE, BULGE, WORK, ARM_PROJECT = ARGS[:5]
+BCN_PROJECT = ARGS[5] if len(ARGS) > 5 else None
 
 
 def check(condition, message):
@@ -40,157 +44,33 @@ prefs = bpy.context.preferences
 check(not prefs.filepaths.use_scripts_auto_execute, "Auto Run Python Scripts is on")
 prefs.addons["bulgekit_blender"].preferences.bulge_path = BULGE_FOR_BAKE
 
-# --- the character: the demo arm, its bulge taken off, assigned again through the panel ----
-for o in list(bpy.data.objects):  # the default cube, camera and light
-    bpy.data.objects.remove(o)
-bulgekit_blender.gltf_io.import_gltf(os.path.join(PROJECT, "wire", "arm.gltf"))
-arm = next(o for o in bpy.data.objects if o.type == "ARMATURE")
-bpy.context.view_layer.objects.active = arm
-bpy.context.scene.bulgekit_project = PROJECT
 
-ASSIGNMENTS = {  # bone: (code, factor, angle); wrist is driven by hand, which has no child
-    "shoulder": (2, 0.75, 100.0),  # values a float32 operator property holds exactly
-    "wrist": (5, 1.5, 60.0),
-}
+def clear_scene():
+    for o in list(bpy.data.objects):  # the default cube, camera and light, or a character
+        bpy.data.objects.remove(o)
+    for a in list(bpy.data.actions):
+        bpy.data.actions.remove(a)
 
 
-def on_bone(name):
+def on_bone(arm, name):
     bone = arm.data.bones[name]
     arm.data.bones.active = bone
     return bpy.context.temp_override(object=arm, active_object=arm, active_bone=bone)
 
 
-with on_bone("shoulder"):
-    check(bpy.ops.bulgekit.unassign() == {"FINISHED"}, "unassign failed")
-check("bulge_code" not in arm.data.bones["shoulder"], "unassign left bulge_code")
-for name, (code, factor, angle) in ASSIGNMENTS.items():
-    with on_bone(name):
-        check(bpy.ops.bulgekit.assign(code=code, factor=factor, angle=angle) == {"FINISHED"},
-              "assign failed on " + name)
-    for holder in (arm.data.bones[name], arm.pose.bones[name]):
-        check(holder["bulge_code"] == code and type(holder["bulge_code"]) is int, "bulge_code")
-        check(holder["bulge_factor"] == factor and type(holder["bulge_factor"]) is float,
-              "bulge_factor")
-        check(holder["bulge_angle"] == angle, "bulge_angle")
-        check(holder["bulge_mirror"] == 0, "bulge_mirror")
-        check("bulge_driver" not in holder, "bulge_driver written though empty")
-
-# --- Bake: export, bulge bake, import, live drivers -----------------------------------------
-with bpy.context.temp_override(object=arm, active_object=arm):
-    check(bpy.ops.bulgekit.bake(folder=WORK) == {"FINISHED"}, "the Bake operator failed")
-baked_mesh = next(o for o in bpy.data.objects if o.type == "MESH" and live.RECORD in o.data
-                  and o.visible_get())
-rig = live._mesh_armature(baked_mesh)
-check(rig is not arm and rig.visible_get() and not arm.visible_get(),
-      "the bake's armature should replace the source")
-record = live.read_record(baked_mesh.data)
-check(len(record["targets"]) == len(ASSIGNMENTS), "one target per bulge: %r" % record)
-keys = baked_mesh.data.shape_keys
-drivers = {d.data_path: d for d in live.bulge_drivers(keys)}
-whole_angle = 0
-for target in record["targets"]:
-    check(target["name"] in keys.key_blocks, "no shape key " + target["name"])
-    path = 'key_blocks["%s"].value' % target["name"]
-    check(path in drivers, "no driver on " + target["name"])
-    driver = drivers[path].driver
-    check(driver.is_simple_expression, "not a simple expression: " + driver.expression)
-    check(driver.is_valid and not drivers[path].mute, "driver invalid or muted")
-    whole_angle += target["axis"] is None
-    print("driver of %s (axis %s): %s" % (target["name"], target["axis"], driver.expression))
-check(whole_angle == 1, "the wrist bulge (driven by the childless hand) is whole-angle")
-check(keys.animation_data.action is None, "the baked action is still assigned")
-baked_action = bpy.data.actions.get(keys.get(live.BAKED_ACTION, ""))
-check(baked_action is not None and baked_action.use_fake_user, "the baked action was not kept")
-
-with bpy.context.temp_override(object=baked_mesh, active_object=baked_mesh):
-    bpy.ops.bulgekit.set_mode(mode="BAKED")
-    check(keys.animation_data.action == baked_action, "baked mode assigns the baked action")
-    check(all(d.mute for d in live.bulge_drivers(keys)), "baked mode mutes the drivers")
-    bpy.ops.bulgekit.set_mode(mode="LIVE")
-check(keys.animation_data.action is None and not any(d.mute for d in live.bulge_drivers(keys)),
-      "live mode")
-check(not prefs.filepaths.use_scripts_auto_execute, "Auto Run Python Scripts is on")
-
-# --- poses by hand, no action ---------------------------------------------------------------
-rig.animation_data.action = None
-for track in rig.animation_data.nla_tracks:
-    track.mute = True
-POSES = [  # bone: (axis, degrees); applied in the bone's local space
-    {},  # the rest pose, to match vertices with bulge deform's output
-    {"elbow": ((0, 0, 1), 35.0), "hand": ((1, 0, 0), 20.0)},
-    {"shoulder": ((1, 0, 0), 50.0), "elbow": ((1, 0.3, 0.2), 70.0), "hand": ((0, 1, 1), 40.0)},
-    {"shoulder": ((0, 1, 0), -30.0), "elbow": ((0.2, 1, 0.9), 135.0), "hand": ((1, 0, 1), 75.0)},
-]
-scene = bpy.context.scene
-scene.render.fps = 1  # frame k is time k in the glTF
-scene.frame_start = 0
-scene.frame_end = len(POSES) - 1
-action = bpy.data.actions.new("bulgekit_poses")
-rig.animation_data.action = None
-
-
-def apply_pose(pose):
-    for bone in rig.pose.bones:
-        bone.rotation_mode = "QUATERNION"
-        axis, degrees = pose.get(bone.name, ((1, 0, 0), 0.0))
-        bone.rotation_quaternion = Quaternion(Vector(axis).normalized(), math.radians(degrees))
-        bone.location = (0, 0, 0)
-        bone.scale = (1, 1, 1)
-
-
-def evaluated_world():
+def evaluated_world(objects):
+    """Every vertex of the objects, evaluated, in world space, in glTF's axes: Blender is
+    Z-up, glTF Y-up, so Blender (x, y, z) is glTF (x, z, -y)."""
     depsgraph = bpy.context.evaluated_depsgraph_get()
     depsgraph.update()
-    evaluated = baked_mesh.evaluated_get(depsgraph)
-    mesh = evaluated.to_mesh()
-    world = evaluated.matrix_world
-    # Blender is Z-up, glTF Y-up: Blender (x, y, z) is glTF (x, z, -y).
-    points = [(p.x, p.z, -p.y) for p in (world @ v.co for v in mesh.vertices)]
-    evaluated.to_mesh_clear()
+    points = []
+    for o in objects:
+        evaluated = o.evaluated_get(depsgraph)
+        mesh = evaluated.to_mesh()
+        world = evaluated.matrix_world
+        points += [(p.x, p.z, -p.y) for p in (world @ v.co for v in mesh.vertices)]
+        evaluated.to_mesh_clear()
     return points
-
-
-blender_poses, displacement, values = [], 0.0, []
-for index, pose in enumerate(POSES):
-    apply_pose(pose)
-    with_bulge = evaluated_world()
-    values.append([round(keys.key_blocks[t["name"]].value, 4) for t in record["targets"]])
-    for t in record["targets"]:
-        keys.key_blocks[t["name"]].mute = True
-    without = evaluated_world()
-    for t in record["targets"]:
-        keys.key_blocks[t["name"]].mute = False
-    displacement = max([displacement] + [(Vector(a) - Vector(b)).length
-                                         for a, b in zip(with_bulge, without)])
-    blender_poses.append(with_bulge)
-    # The same pose as a keyed frame, for bulge deform.
-    rig.animation_data.action = action
-    for bone in rig.pose.bones:
-        bone.keyframe_insert("rotation_quaternion", frame=index)
-        bone.keyframe_insert("location", frame=index)
-        bone.keyframe_insert("scale", frame=index)
-    rig.animation_data.action = None
-print("shape key values per pose:", values)
-check(all(0 < v[0] < 0.75 for v in values[1:3]), "the shoulder bulge is partial in poses 1, 2")
-check(all(v == [0.0, 0.0] for v in values[:1]), "no bulge at rest")
-check(displacement > 0.005, "the bulge barely moves the mesh: %g" % displacement)
-
-rig.animation_data.action = action
-for track in list(rig.animation_data.nla_tracks):
-    rig.animation_data.nla_tracks.remove(track)
-for other in list(bpy.data.actions):  # only the poses are exported (and the export is quick)
-    if other != action:
-        bpy.data.actions.remove(other)
-posed = os.path.join(WORK, "posed.glb")
-with bulgekit_blender.gltf_io.selection([rig, baked_mesh]):
-    bpy.ops.export_scene.gltf(filepath=posed, export_format="GLB", use_selection=True,
-                              export_extras=True, export_morph=False, export_animations=True,
-                              export_force_sampling=True, export_frame_range=False)
-frames = os.path.join(WORK, "pose_#.obj")
-run = subprocess.run([BULGE, "deform", posed, "--project", PROJECT, "--animation",
-                      "bulgekit_poses", "--time", "0", "--time", "1", "--time", "2",
-                      "--time", "3", "-o", frames], capture_output=True, text=True)
-check(run.returncode == 0, "bulge deform failed: " + run.stdout + run.stderr)
 
 
 def read_obj(path):
@@ -199,43 +79,205 @@ def read_obj(path):
                 if line.startswith("v ")]
 
 
-reference = [read_obj(frames.replace("#", str(i))) for i in range(len(POSES))]
-# Match vertices at rest: the exporter may split a vertex where its normals or UVs differ.
-tree = kdtree.KDTree(len(blender_poses[0]))
-for i, p in enumerate(blender_poses[0]):
-    tree.insert(p, i)
-tree.balance()
-match = []
-for p in reference[0]:
-    _, i, distance = tree.find(p)
-    check(distance < 1e-5, "a vertex of bulge deform's rest pose is %g from Blender's" % distance)
-    match.append(i)
-worst = 0.0
-for k in range(1, len(POSES)):
-    for p, i in zip(reference[k], match):
-        worst = max(worst, (Vector(p) - Vector(blender_poses[k][i])).length)
-print("largest difference from bulge deform: %.3g over a largest bulge displacement of %.4g "
-      "(%.4f %%)" % (worst, displacement, 100 * worst / displacement))
-check(worst <= 1e-3 * displacement, "Blender's live bulge differs from bulge deform by %.4f %% "
-      "of the largest bulge displacement (at most 0.1 %%)" % (100 * worst / displacement))
+def run_character(name, project, scene_path, assignments, poses):
+    """Assign, bake, check the drivers, pose and compare with bulge deform. Returns the
+    baked meshes' shape key values per pose, in record order."""
+    clear_scene()
+    bulgekit_blender.gltf_io.import_gltf(scene_path)
+    arm = next(o for o in bpy.data.objects if o.type == "ARMATURE")
+    bpy.context.view_layer.objects.active = arm
+    bpy.context.scene.bulgekit_project = project
+
+    for bone_name in [b.name for b in arm.data.bones if "bulge_code" in b]:
+        with on_bone(arm, bone_name):
+            check(bpy.ops.bulgekit.unassign() == {"FINISHED"}, "unassign failed")
+        check("bulge_code" not in arm.data.bones[bone_name], "unassign left bulge_code")
+    for bone_name, (code, factor, angle, mirror) in assignments.items():
+        with on_bone(arm, bone_name):
+            check(bpy.ops.bulgekit.assign(code=code, factor=factor, angle=angle,
+                                          mirror=mirror) == {"FINISHED"},
+                  "assign failed on " + bone_name)
+        for holder in (arm.data.bones[bone_name], arm.pose.bones[bone_name]):
+            check(holder["bulge_code"] == code and type(holder["bulge_code"]) is int,
+                  "bulge_code")
+            check(holder["bulge_factor"] == factor and type(holder["bulge_factor"]) is float,
+                  "bulge_factor")
+            check(holder["bulge_angle"] == angle, "bulge_angle")
+            check(holder["bulge_mirror"] == int(mirror), "bulge_mirror")
+            check("bulge_driver" not in holder, "bulge_driver written though empty")
+
+    # Bake: export, bulge bake, import, live drivers.
+    folder = os.path.join(WORK, name)
+    with bpy.context.temp_override(object=arm, active_object=arm):
+        check(bpy.ops.bulgekit.bake(folder=folder) == {"FINISHED"}, "the Bake operator failed")
+    baked = [o for o in bpy.data.objects if o.type == "MESH" and live.RECORD in o.data
+             and o.visible_get()]
+    check(baked, "no baked mesh with a bulgekit record")
+    rig = live._mesh_armature(baked[0])
+    check(rig is not arm and rig.visible_get() and not arm.visible_get(),
+          "the bake's armature should replace the source")
+    everything = [o for o in bpy.data.objects if o.type == "MESH" and o.visible_get()]
+    targets = []  # (mesh object, record target)
+    for o in baked:
+        record = live.read_record(o.data)
+        keys = o.data.shape_keys
+        drivers = {d.data_path: d for d in live.bulge_drivers(keys)}
+        for target in record["targets"]:
+            check(target["name"] in keys.key_blocks, "no shape key " + target["name"])
+            path = 'key_blocks["%s"].value' % target["name"]
+            check(path in drivers, "no driver on " + target["name"])
+            driver = drivers[path].driver
+            check(driver.is_simple_expression, "not a simple expression: " + driver.expression)
+            check(driver.is_valid and not drivers[path].mute, "driver invalid or muted")
+            print("%s: driver of %s (axis %s): %s" % (name, target["name"], target["axis"],
+                                                     driver.expression))
+            targets.append((o, target))
+        check(keys.animation_data.action is None, "the baked action is still assigned")
+        baked_action = bpy.data.actions.get(keys.get(live.BAKED_ACTION, ""))
+        check(baked_action is not None and baked_action.use_fake_user,
+              "the baked action was not kept")
+        with bpy.context.temp_override(object=o, active_object=o):
+            bpy.ops.bulgekit.set_mode(mode="BAKED")
+            check(keys.animation_data.action == baked_action,
+                  "baked mode assigns the baked action")
+            check(all(d.mute for d in live.bulge_drivers(keys)), "baked mode mutes the drivers")
+            bpy.ops.bulgekit.set_mode(mode="LIVE")
+        check(keys.animation_data.action is None
+              and not any(d.mute for d in live.bulge_drivers(keys)), "live mode")
+    bulged_joints = {t["joint"] for _, t in targets}
+    check(len(bulged_joints) == len(assignments),
+          "a target per bulged joint: %d joints for %d bulges" % (len(bulged_joints),
+                                                                 len(assignments)))
+    check(not prefs.filepaths.use_scripts_auto_execute, "Auto Run Python Scripts is on")
+
+    # Poses by hand, no action: the rig's action unassigned and its NLA muted.
+    rig.animation_data.action = None
+    for track in rig.animation_data.nla_tracks:
+        track.mute = True
+    scene = bpy.context.scene
+    scene.render.fps = 1  # frame k is time k in the glTF
+    scene.frame_start = 0
+    scene.frame_end = len(poses) - 1
+    action = bpy.data.actions.new("bulgekit_poses")
+    blender_poses, displacement, values = [], 0.0, []
+    for index, pose in enumerate(poses):
+        for bone in rig.pose.bones:
+            bone.rotation_mode = "QUATERNION"
+            axis, degrees = pose.get(bone.name, ((1, 0, 0), 0.0))
+            bone.rotation_quaternion = Quaternion(Vector(axis).normalized(),
+                                                  math.radians(degrees))
+            bone.location = (0, 0, 0)
+            bone.scale = (1, 1, 1)
+        with_bulge = evaluated_world(everything)
+        values.append([round(o.data.shape_keys.key_blocks[t["name"]].value, 4)
+                       for o, t in targets])
+        for o, t in targets:
+            o.data.shape_keys.key_blocks[t["name"]].mute = True
+        without = evaluated_world(everything)
+        for o, t in targets:
+            o.data.shape_keys.key_blocks[t["name"]].mute = False
+        displacement = max([displacement] + [(Vector(a) - Vector(b)).length
+                                             for a, b in zip(with_bulge, without)])
+        blender_poses.append(with_bulge)
+        rig.animation_data.action = action  # the same pose as a keyed frame, for bulge deform
+        for bone in rig.pose.bones:
+            for channel in ("rotation_quaternion", "location", "scale"):
+                bone.keyframe_insert(channel, frame=index)
+        rig.animation_data.action = None
+    print("%s: shape key values per pose: %s" % (name, values))
+    check(displacement > 0.005, "the bulges barely move the mesh: %g" % displacement)
+
+    rig.animation_data.action = action
+    for track in list(rig.animation_data.nla_tracks):
+        rig.animation_data.nla_tracks.remove(track)
+    for other in list(bpy.data.actions):  # only the poses are exported (and quickly)
+        if other != action:
+            bpy.data.actions.remove(other)
+    posed = os.path.join(folder, "posed.glb")
+    with bulgekit_blender.gltf_io.selection([rig] + everything):
+        bpy.ops.export_scene.gltf(filepath=posed, export_format="GLB", use_selection=True,
+                                  export_extras=True, export_morph=False,
+                                  export_animations=True, export_force_sampling=True,
+                                  export_frame_range=False)
+    frames = os.path.join(folder, "pose_#.obj")
+    command = [BULGE, "deform", posed, "--project", project, "--animation", "bulgekit_poses",
+               "-o", frames]
+    for k in range(len(poses)):
+        command += ["--time", str(k)]
+    run = subprocess.run(command, capture_output=True, text=True)
+    check(run.returncode == 0, "bulge deform failed: " + run.stdout + run.stderr)
+
+    reference = [read_obj(frames.replace("#", str(k))) for k in range(len(poses))]
+    # Match vertices at rest: the exporter may split a vertex where its normals or UVs differ.
+    tree = kdtree.KDTree(len(blender_poses[0]))
+    for i, p in enumerate(blender_poses[0]):
+        tree.insert(p, i)
+    tree.balance()
+    match = []
+    for p in reference[0]:
+        _, i, distance = tree.find(p)
+        check(distance < 1e-5, "a vertex of bulge deform's rest pose is %g from Blender's"
+              % distance)
+        match.append(i)
+    worst = 0.0
+    for k in range(1, len(poses)):
+        for p, i in zip(reference[k], match):
+            worst = max(worst, (Vector(p) - Vector(blender_poses[k][i])).length)
+    print("%s: largest difference from bulge deform: %.3g over a largest bulge displacement "
+          "of %.4g (%.4f %%), %d vertices in %d poses" % (
+              name, worst, displacement, 100 * worst / displacement, len(reference[0]),
+              len(poses) - 1))
+    check(worst <= 1e-3 * displacement, "%s: Blender's live bulge differs from bulge deform by "
+          "%.4f %% of the largest bulge displacement (at most 0.1 %%)"
+          % (name, 100 * worst / displacement))
+    return targets, values
+
+
+# --- the demo arm ---------------------------------------------------------------------------
+# The shoulder (code 2); the wrist (code 5) is driven by the childless hand: whole-angle.
+# Factors a float32 operator property holds exactly.
+targets, values = run_character(
+    "arm", ARM_PROJECT, os.path.join(ARM_PROJECT, "wire", "arm.gltf"),
+    {"shoulder": (2, 0.75, 100.0, False), "wrist": (5, 1.5, 60.0, False)},
+    [{},  # the rest pose, to match vertices with bulge deform's output
+     {"elbow": ((0, 0, 1), 35.0), "hand": ((1, 0, 0), 20.0)},
+     {"shoulder": ((1, 0, 0), 50.0), "elbow": ((1, 0.3, 0.2), 70.0), "hand": ((0, 1, 1), 40.0)},
+     {"shoulder": ((0, 1, 0), -30.0), "elbow": ((0.2, 1, 0.9), 135.0),
+      "hand": ((1, 0, 1), 75.0)}])
+check([t["axis"] is None for _, t in targets] == [False, True],
+      "the shoulder bulge has an axis, the wrist's (driven by the childless hand) none")
+check(values[0] == [0.0, 0.0], "no bulge at rest")
+check(all(0 < v[0] < 0.75 for v in values[1:3]), "the shoulder bulge is partial in poses 1, 2")
+
+# --- BCN_Epileptic (assimp-testmodels, converted by assimp) ---------------------------------
+if BCN_PROJECT:
+    bcn_targets, bcn_values = run_character(
+        "BCN_Epileptic", BCN_PROJECT, os.path.join(BCN_PROJECT, "wire", "BCN_Epileptic.glb"),
+        {"B_UpperArm_Left": (2, 1.5, 90.0, False), "B_UpperArm_Right": (2, 1.5, 90.0, True),
+         "B_Hip_Left": (7, 1.5, 90.0, False), "B_Hip_Right": (1, 1.5, 120.0, True)},
+        [{},
+         {"B_ForeArm_Left": ((1, 0, 0), 40.0), "B_ForeArm_Right": ((0, 0, 1), -60.0),
+          "B_Knee_Left": ((1, 0.2, 0), 30.0), "B_Knee_Right": ((0, 1, 1), 50.0)},
+         {"B_UpperArm_Left": ((0, 1, 0), 30.0), "B_ForeArm_Left": ((0.3, 1, 0.5), 110.0),
+          "B_ForeArm_Right": ((1, 1, 0), 25.0), "B_Knee_Left": ((1, 0, 0), 80.0),
+          "B_Hip_Right": ((0, 0, 1), 20.0), "B_Knee_Right": ((1, 0, 0), -95.0)}])
+    check(any(0 < abs(v) < 1.5 for v in sum(bcn_values[1:], [])),
+          "some BCN_Epileptic bulge is partial")
 
 # --- the importer's bone orientations: the drivers hold for each bone_heuristic -------------
 # `bulge bake` of the demo arm as bulge demo wrote it (its joints are not oriented along the
 # bone, so the heuristics disagree on the bones' Y axes), imported three ways, the elbow
 # turned by the same armature-space rotation; the shoulder's bulge must be the deformer's A
-# computed here from that rotation (factor 1, angle 90, the elbow's bone
-# along +X).
-from mathutils import Matrix  # noqa: E402
-
+# computed here from that rotation (factor 1, angle 90, the elbow's bone along +X).
 demo_bake = os.path.join(WORK, "demo_bulged.glb")
-run = subprocess.run([BULGE_FOR_BAKE, "bake", os.path.join(PROJECT, "wire", "arm.gltf"),
-                      "-o", demo_bake, "--project", PROJECT], capture_output=True, text=True)
+run = subprocess.run([BULGE_FOR_BAKE, "bake", os.path.join(ARM_PROJECT, "wire", "arm.gltf"),
+                      "-o", demo_bake, "--project", ARM_PROJECT], capture_output=True,
+                     text=True)
 check(run.returncode == 0, "bulge bake of the demo arm failed: " + run.stdout + run.stderr)
 turn = Matrix.Rotation(math.radians(62.0), 4, Vector((0.3, 0.2, 1.0)).normalized())
 bone_y_axes, amounts = [], []
 for heuristic in ("BLENDER", "TEMPERANCE", "FORTUNE"):
-    for o in list(bpy.data.objects):
-        bpy.data.objects.remove(o)
+    clear_scene()
     before = set(bpy.data.objects)
     with bulgekit_blender.gltf_io.numpy_bool_alias():
         bpy.ops.import_scene.gltf(filepath=demo_bake, bone_heuristic=heuristic)

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The Blender add-on end to end, headless (tests/blender/addon_test.py; docs/blender.md):
 # installed from build/bulgekit_blender.zip into a temporary user scripts folder, it assigns,
-# bakes, imports, drives the bulge shape keys live, and matches bulge deform.
+# bakes, imports, drives the bulge shape keys live, and matches bulge deform, on the demo arm
+# and on BCN_Epileptic.
 set -euo pipefail
 source "$SOURCE_DIR/tests/cli/lib.sh"
 
@@ -13,6 +14,13 @@ work="$WORK_ROOT/blender_addon"
 rm -rf "$work"
 mkdir -p "$work/scripts" "$work/config" "$work/bake"
 (cd "$work" && "$BULGE" demo demo >/dev/null)
+# BCN_Epileptic, converted by assimp as tests/cli/bake_viewer_test.sh does.
+source_x=/usr/share/assimp/models/X/BCN_Epileptic.X
+[ -f "$source_x" ] || fail "assimp-testmodels is not installed (scripts/setup.sh installs it)"
+assert_exit 0 "$BULGE" init "$work/bcn"
+mkdir -p "$work/bcn/wire"
+run assimp export "$source_x" "$work/bcn/wire/BCN_Epileptic.glb" -fglb2
+[ "$status" -eq 0 ] || fail "assimp could not convert $source_x: $out $err"
 
 # Until bulge bake writes the runtime record itself (docs/runtime.md), the test adds it from
 # the glTF as its schema says; write_record.py leaves a bake that already holds one alone.
@@ -29,7 +37,7 @@ chmod +x "$work/bulge_for_bake"
 run env BLENDER_USER_SCRIPTS="$work/scripts" BLENDER_USER_CONFIG="$work/config" \
   blender -b --factory-startup --python-exit-code 1 \
   --python "$SOURCE_DIR/tests/blender/addon_test.py" -- \
-  "$zip" "$work/bulge_for_bake" "$BULGE" "$work/demo" "$work/bake"
-echo "$out" | grep -E "^(driver of|shape key values|largest difference|bone_heuristic)" || true
+  "$zip" "$work/bulge_for_bake" "$BULGE" "$work/bake" "$work/demo" "$work/bcn"
+echo "$out" | grep -E "(driver of|shape key values|largest difference|bone_heuristic)" || true
 [ "$status" = 0 ] || fail "the Blender add-on test failed (exit $status)"$'\n'"$out"$'\n'"$err"
 assert_contains "$out" "blender add-on test passed"
