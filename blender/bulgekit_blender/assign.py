@@ -78,8 +78,11 @@ def clear_bulge(armature, bone_name):
 
 
 def _active_bone(context):
+    # Not in edit mode: leaving it writes the edit bones' properties over the bones'.
     o = context.object
-    if o is None or o.type != "ARMATURE" or context.active_bone is None:
+    if o is None or o.type != "ARMATURE" or o.mode == "EDIT" or context.active_bone is None:
+        return None, None
+    if context.active_bone.name not in o.data.bones:
         return None, None
     return o, context.active_bone.name
 

@@ -307,4 +307,13 @@ check(len(set(bone_y_axes)) > 1, "the heuristics should orient the bones differe
 check(all(abs(a - expected) < 1e-5 for a in amounts),
       "the live bulge depends on the importer's bone_heuristic: %s, expected %.5f"
       % (amounts, expected))
+
+# File › Import › bulgekit bake: the same drivers from the operator.
+clear_scene()
+check(bpy.ops.bulgekit.import_bake(filepath=demo_bake) == {"FINISHED"}, "import_bake failed")
+imported = [o for o in bpy.data.objects if o.type == "MESH" and live.RECORD in o.data]
+check(len(imported) == 1 and len(live.bulge_drivers(imported[0].data.shape_keys)) == 1
+      and all(d.driver.is_simple_expression
+              for d in live.bulge_drivers(imported[0].data.shape_keys)),
+      "File › Import › bulgekit bake gives one simple driver")
 print("blender add-on test passed")
