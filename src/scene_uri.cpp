@@ -183,16 +183,15 @@ UriResolution resolveSceneUri(std::string_view uri, const SceneRoots& roots) {
     return refused("cannot be resolved: " + ec.message());
   }
   if (!insideARoot(roots, canonical)) {
-    return refused("is refused: it resolves (through a symbolic link) to " +
-                   quotePath(canonical) + ", outside " + where(roots));
+    return refused("is refused: it resolves (through a symbolic link) to " + quotePath(canonical) +
+                   ", outside " + where(roots));
   }
   struct stat status {};
   if (::stat(canonical.c_str(), &status) != 0) {
     const int error_number = errno;
-    UriResolution resolution =
-        refused(error_number == ENOENT
-                    ? "names no file (there is no " + quotePath(canonical) + ")"
-                    : "cannot be read: " + std::string(std::strerror(error_number)));
+    UriResolution resolution = refused(
+        error_number == ENOENT ? "names no file (there is no " + quotePath(canonical) + ")"
+                               : "cannot be read: " + std::string(std::strerror(error_number)));
     resolution.missing = error_number == ENOENT || error_number == ENOTDIR;
     return resolution;
   }
@@ -282,7 +281,9 @@ std::string quoteEscaped(std::string_view value, std::size_t limit, std::size_t 
 
 }  // namespace
 
-std::string quoteValue(std::string_view value) { return quoteEscaped(value, 80, 70); }
+std::string quoteValue(std::string_view value) {
+  return quoteEscaped(value, 80, 70);
+}
 
 std::string quotePath(const std::filesystem::path& path) {
   // PATH_MAX on Linux: a path the system can open is never cut; only one built from a
