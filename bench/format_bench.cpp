@@ -5,7 +5,8 @@
 // whole file's bytes as processed, so their MB/s compare directly: the ratio
 // is the share of the reader's time that is number conversion.
 //
-// BM_ReadCatalogue times readCatalogue() alone: the result is destroyed with
+// BM_ReadCatalogue times readCatalogue() alone, given the text as a project
+// load gives it (shared, so it is kept without a copy): the result is destroyed with
 // the timer paused, and the allocator is asked to keep the pages it was given
 // between iterations, as a long-running process (bulge serve) would. Without
 // that, each iteration makes the kernel supply ~60 MB of fresh pages again,
@@ -112,7 +113,12 @@ void readRepeatedly(benchmark::State& state) {
   const std::string& text = catalogueText();
   std::size_t definitions = 0;
   for (auto _ : state) {
-    auto result = std::make_unique<bulgekit::ReadResult>(bulgekit::readCatalogue(text));
+    // As a project load does: the file's bytes, just read, are handed to the
+    // reader, which keeps them as the catalogue's source without a copy.
+    state.PauseTiming();
+    auto bytes = std::make_shared<const std::string>(text);
+    state.ResumeTiming();
+    auto result = std::make_unique<bulgekit::ReadResult>(bulgekit::readCatalogue(std::move(bytes)));
     benchmark::DoNotOptimize(result.get());
     definitions = result->catalogue.definitions.size();
     state.PauseTiming();

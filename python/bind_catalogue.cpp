@@ -128,7 +128,7 @@ void bindCatalogue(py::module_& m) {
       .def_readonly("warnings", &EditReport::warnings,
                     "The edit was made, but e.g. the name is not unique.");
 
-  m.def("read_catalogue", &readCatalogue, py::arg("text"),
+  m.def("read_catalogue", py::overload_cast<std::string_view>(&readCatalogue), py::arg("text"),
         "Reads bulge_types text. Never raises for faulty text: a broken definition is skipped "
         "(kept in Catalogue.skipped) with one error diagnostic, as `bulge check` reports it.");
   m.def(
@@ -136,7 +136,7 @@ void bindCatalogue(py::module_& m) {
       [](const std::filesystem::path& path) {
         FileRead file = readFile(path.string());
         if (!file.contents) raise(exceptions().catalogue_error, file.error);
-        return readCatalogue(*file.contents);
+        return readCatalogue(std::make_shared<const std::string>(std::move(*file.contents)));
       },
       py::arg("path"), "Reads a bulge_types file; CatalogueError when it cannot be read.");
   m.def("write_catalogue", &writeCatalogue, py::arg("catalogue"),

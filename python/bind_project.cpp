@@ -52,7 +52,7 @@ Catalogue peek(const CatalogueFile& file) {
   }
   FileRead read = readFile(file.path.string());
   if (!read.contents) raise(exceptions().catalogue_error, read.error);
-  return readCatalogue(*read.contents).catalogue;
+  return readCatalogue(std::make_shared<const std::string>(std::move(*read.contents))).catalogue;
 }
 
 struct EditSummary {

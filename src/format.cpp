@@ -221,7 +221,10 @@ constexpr std::uint32_t kEmptySlot = std::numeric_limits<std::uint32_t>::max();
 
 class Reader {
  public:
-  explicit Reader(std::string_view text) : text_(text) {
+  // `source` holds the bytes of `text` when the caller shares them; otherwise
+  // the reader keeps a copy (Catalogue::source).
+  Reader(std::string_view text, std::shared_ptr<const std::string> source)
+      : text_(text), source_(std::move(source)) {
     if (text_.substr(0, kUtf8Bom.size()) == kUtf8Bom) {
       text_start_ = kUtf8Bom.size();  // the BOM is not a column
       pos_ = text_start_;
@@ -230,7 +233,8 @@ class Reader {
   }
 
   ReadResult run() {
-    result_.catalogue.source = std::make_shared<const std::string>(text_);
+    result_.catalogue.source =
+        source_ ? std::move(source_) : std::make_shared<const std::string>(text_);
     if (Token first = peek(); !first.atEnd() && !first.is(kBulgeKeyword)) {
       skip(first.at,
            Fault{first.at, "text before the first 'bulge:' belongs to no bulge definition"},
@@ -732,6 +736,7 @@ class Reader {
   }
 
   std::string_view text_;
+  std::shared_ptr<const std::string> source_;
   std::size_t text_start_ = 0;  // after the BOM
   std::size_t pos_ = 0;
   std::size_t line_start_ = 0;
@@ -797,7 +802,13 @@ void appendDefinition(std::string& out, const Definition& definition) {
 }  // namespace
 
 ReadResult readCatalogue(std::string_view text) {
-  return Reader(text).run();
+  return Reader(text, nullptr).run();
+}
+
+ReadResult readCatalogue(std::shared_ptr<const std::string> text) {
+  if (!text) text = std::make_shared<const std::string>();
+  const std::string_view view = *text;
+  return Reader(view, std::move(text)).run();
 }
 
 std::string formatNumber(double value) {

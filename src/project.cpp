@@ -242,8 +242,8 @@ LoadResult loadAt(const CatalogueFile& file, const Target& target, bool locked) 
     result.error = systemError(fmt::format("cannot read {}", quoted(target.file)), ENOENT);
   }
   if (!result.error) {
-    result.read = readCatalogue(bytes.bytes);
     result.state = stateOf(bytes);
+    result.read = readCatalogue(std::make_shared<const std::string>(std::move(bytes.bytes)));
     for (const Diagnostic& diagnostic : result.read.diagnostics) {
       log.push_back(formatDiagnostic(file.display_name, diagnostic));
     }

@@ -5,6 +5,7 @@
 // the original's parts with that one definition written out by hand.
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,24 @@ TEST(EditBytes, NoEditWritesTheFileBackByteForByte) {
   EXPECT_NE(writeCatalogue(catalogue), file());
   EXPECT_NE(writeCatalogue(catalogue).find("bulge: \"C\" code: 3\nangle: 0\n0.000000 "),
             std::string::npos);
+}
+
+TEST(EditBytes, SharedTextIsKeptAsTheSourceWithoutACopy) {
+  auto text = std::make_shared<const std::string>(file());
+  const std::string* const bytes = text.get();
+  const ReadResult shared = readCatalogue(text);
+  EXPECT_EQ(shared.catalogue.source.get(), bytes);
+  // It reads exactly as the copying overload does, and edits keep its bytes the same way.
+  const ReadResult copied = readCatalogue(std::string_view(file()));
+  EXPECT_NE(copied.catalogue.source.get(), bytes);
+  EXPECT_EQ(shared.catalogue.definitions, copied.catalogue.definitions);
+  EXPECT_EQ(shared.diagnostics.size(), copied.diagnostics.size());
+  EXPECT_EQ(writeEditedCatalogue(shared.catalogue), file());
+  // A null text is an empty file.
+  const ReadResult none = readCatalogue(std::shared_ptr<const std::string>());
+  EXPECT_TRUE(none.catalogue.definitions.empty());
+  ASSERT_TRUE(none.catalogue.source);
+  EXPECT_TRUE(none.catalogue.source->empty());
 }
 
 TEST(EditBytes, RenameRewritesOnlyThatDefinition) {

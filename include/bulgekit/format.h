@@ -5,6 +5,7 @@
 // DESIGN.md §2; the rules a rigger meets are in docs/format.md.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -33,6 +34,11 @@ struct ReadResult {
 // `text` (text.size() for the end of the file), and its line and column, both
 // from 1, count LFs and bytes, a column starting after a leading BOM.
 [[nodiscard]] ReadResult readCatalogue(std::string_view text);
+// The same read of `*text`, keeping `text` itself as Catalogue::source instead
+// of a copy: a caller that owns the bytes (a file just read) moves them in, and
+// a large catalogue is then read without copying it (docs/format.md, "Reading
+// fast"). A null `text` reads as an empty file.
+[[nodiscard]] ReadResult readCatalogue(std::shared_ptr<const std::string> text);
 
 // The canonical form of a catalogue: read(write(c)) == c for every valid
 // catalogue, and a canonical file is written back byte for byte. Skipped texts

@@ -117,7 +117,7 @@ std::optional<bulgekit::ReadResult> peekCatalogue(const EditTarget& target) {
     printError(file.error);
     return std::nullopt;
   }
-  return bulgekit::readCatalogue(*file.contents);
+  return bulgekit::readCatalogue(std::make_shared<const std::string>(std::move(*file.contents)));
 }
 
 std::string describe(const bulgekit::Definition& definition) {

@@ -37,12 +37,13 @@ int runMerge(const MergeOptions& options) {
   const fs::path file = sourceFile(options.source);
   // Read, not loaded: the other project is not ours, so its errlog and
   // folder are left alone.
-  const bulgekit::FileRead read = bulgekit::readFile(file.string());
+  bulgekit::FileRead read = bulgekit::readFile(file.string());
   if (!read.contents) {
     printError(read.error);
     return kExitUsage;
   }
-  bulgekit::ReadResult incoming = bulgekit::readCatalogue(*read.contents);
+  bulgekit::ReadResult incoming =
+      bulgekit::readCatalogue(std::make_shared<const std::string>(std::move(*read.contents)));
   printDiagnostics(file.string(), incoming.diagnostics);
   if (!incoming.catalogue.skipped.empty()) {
     printError(fmt::format(
