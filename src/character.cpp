@@ -8,6 +8,8 @@
 
 #include <fmt/format.h>
 
+#include "bake_runtime.h"
+
 namespace bulgekit {
 
 namespace {
@@ -340,6 +342,7 @@ BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
   std::map<int, std::vector<Driven>> by_node;  // mesh node -> our targets, in target order
   std::map<int, int> node_of_mesh;
   std::map<int, int> first_target;  // mesh node -> index of its first bulge target
+  std::map<int, std::vector<RuntimeTarget>> runtime;  // mesh -> its record (docs/runtime.md)
   MorphTargetOptions target_options;
   target_options.quantize = options.quantize;
   for (const BoundPrimitive& bound : character.primitives) {
@@ -388,8 +391,17 @@ BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
     for (std::size_t t = 0; t < fields.size(); ++t) {
       result.targets[result.targets.size() - fields.size() + t].encoding = added.encodings[t];
       by_node[primitive.node].push_back({&bound, fields[t], added.weight_scales[t]});
+      runtime[primitive.mesh].push_back(runtimeTarget(
+          document, catalogue, primitive, bound.bound.fields[fields[t]],
+          added.first_target + static_cast<int>(t), targets[t].name, added.weight_scales[t]));
     }
     first_target.try_emplace(primitive.node, added.first_target);
+  }
+  for (const auto& [mesh, record] : runtime) {
+    if (std::optional<Diagnostic> failure = writeRuntimeRecord(baked, mesh, record)) {
+      result.diagnostics.push_back(*failure);
+      return result;
+    }
   }
 
   const std::vector<AnimationInfo> infos = animations(document);

@@ -138,6 +138,11 @@ DemoResult runDemo(const std::filesystem::path& dir) {
   result.written.push_back(result.render);
 
   SceneDocument baked = scene;
+  // A second clip, for the example page that blends two (docs/runtime.md).
+  if (addDemoArmWave(baked) < 0) {
+    result.diagnostics.push_back(error("the demo arm has no shoulder and elbow"));
+    return result;
+  }
   BakeResult bake = bakeCharacter(baked, catalogue);
   result.diagnostics.insert(result.diagnostics.end(), bake.diagnostics.begin(),
                             bake.diagnostics.end());

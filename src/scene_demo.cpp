@@ -3,6 +3,8 @@
 #include <array>
 #include <cmath>
 #include <numbers>
+#include <utility>
+#include <vector>
 
 #include "bulgekit/scene.h"
 #include "scene_impl.h"
@@ -235,6 +237,62 @@ SceneDocument makeDemoArmScene() {
   std::vector<Diagnostic> ignored;  // built to be valid; the scene tests check it
   readScene(impl, ignored);
   return document;
+}
+
+int addDemoArmWave(SceneDocument& document) {
+  auto& impl = SceneAccess::get(document);
+  auto& model = impl.model;
+  const auto find = [&](const char* name) {
+    for (std::size_t n = 0; n < model.nodes.size(); ++n)
+      if (model.nodes[n].name == name) return static_cast<int>(n);
+    return -1;
+  };
+  const int shoulder = find("shoulder");
+  const int elbow = find("elbow");
+  if (shoulder < 0 || elbow < 0) return -1;
+  // The elbow: about -Y (the bend) after about +X (a twist about the forearm,
+  // which swings no bone: the bulge must ignore it). The shoulder: about +Z.
+  std::vector<float> times;
+  std::vector<float> elbow_rotations;
+  std::vector<float> shoulder_rotations;
+  for (int k = 0; k <= 40; ++k) {
+    const double t = k * 0.05;
+    const double bend = 35.0 * (1 - std::cos(2 * std::numbers::pi * t)) * std::numbers::pi / 360.0;
+    const double twist = 30.0 * std::sin(2 * std::numbers::pi * t) * std::numbers::pi / 360.0;
+    const double lift = 12.5 * (1 - std::cos(std::numbers::pi * t)) * std::numbers::pi / 360.0;
+    times.push_back(static_cast<float>(t));
+    // (0, -sin b, 0, cos b) * (sin w, 0, 0, cos w), as x y z w.
+    const double sb = std::sin(bend), cb = std::cos(bend), sw = std::sin(twist),
+                 cw = std::cos(twist);
+    elbow_rotations.insert(elbow_rotations.end(),
+                           {static_cast<float>(cb * sw), static_cast<float>(-sb * cw),
+                            static_cast<float>(sb * sw), static_cast<float>(cb * cw)});
+    shoulder_rotations.insert(
+        shoulder_rotations.end(),
+        {0.0f, 0.0f, static_cast<float>(std::sin(lift)), static_cast<float>(std::cos(lift))});
+  }
+  tinygltf::Animation animation;
+  animation.name = "elbow_wave";
+  const int input = addFloatAccessor(impl, times, TINYGLTF_TYPE_SCALAR, true, 0);
+  for (const auto& [node, values] :
+       {std::pair{elbow, &elbow_rotations}, std::pair{shoulder, &shoulder_rotations}}) {
+    tinygltf::AnimationSampler sampler;
+    sampler.input = input;
+    sampler.output = addFloatAccessor(impl, *values, TINYGLTF_TYPE_VEC4, false, 0);
+    sampler.interpolation = "LINEAR";
+    tinygltf::AnimationChannel channel;
+    channel.sampler = static_cast<int>(animation.samplers.size());
+    channel.target_node = node;
+    channel.target_path = "rotation";
+    animation.samplers.push_back(std::move(sampler));
+    animation.channels.push_back(std::move(channel));
+  }
+  model.animations.push_back(std::move(animation));
+  const int index = static_cast<int>(model.animations.size() - 1);
+  markDirty(impl, "animations", index);
+  std::vector<Diagnostic> ignored;  // built to be valid; the demo's bake is validated
+  decodeAnimations(impl, ignored);
+  return index;
 }
 
 }  // namespace bulgekit

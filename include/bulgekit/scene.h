@@ -365,4 +365,11 @@ inline constexpr std::string_view kDemoArmName = "demo_arm";
 // back over 2 s, folding the forearm forward. The mesh node is "arm".
 [[nodiscard]] SceneDocument makeDemoArmScene();
 
+// Adds the demo arm's second clip, "elbow_wave" (docs/scenes.md), to a scene
+// made by makeDemoArmScene: the elbow bends 0-70-0-70-0 degrees and twists
+// ±30 degrees about the forearm while the shoulder lifts 25 degrees, over 2 s.
+// `bulge demo` bakes it for the example page that blends two clips. Returns
+// the new animation's index, -1 when `document` lacks the arm's joints.
+int addDemoArmWave(SceneDocument& document);
+
 }  // namespace bulgekit
