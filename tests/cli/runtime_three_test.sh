@@ -3,7 +3,8 @@
 # `bulge deform`, in node: the demo arm's bake and Debian's BCN_Epileptic (as
 # bake_viewer_test.sh makes it), posed in ways no baked clip holds (random driver
 # rotations within ±150 degrees, two clips blended 30/70, a clip played on a bake that
-# had no animation); every vertex within 0.1 % of the largest bulge displacement. Also:
+# had no animation; and a driver without a child, whose bend is Q's whole angle); every
+# vertex within 0.1 % of the largest bulge displacement. Also:
 # update() allocates nothing, and a record of another version is refused by name.
 # BULGE, SOURCE_DIR and WORK_ROOT come from CTest.
 set -uo pipefail
@@ -42,10 +43,19 @@ EOF2
 assert_exit 0 "$BULGE" bake "$work/demo/wire/still.gltf" -o "$work/still.glb"
 matches arm_clip "$work/still.glb" "$work/demo/wire/still.gltf" clip "$arm_baked"
 
+# A driver without a child joint (the hand): the whole-angle mode, axis null.
+cp "$arm" "$work/demo/wire/hand.gltf"
+assert_exit 0 "$BULGE" assign "$work/demo/wire/hand.gltf" shoulder 2 --driver hand
+assert_exit 0 "$BULGE" bake "$work/demo/wire/hand.gltf" -o "$work/hand.glb"
+grep -q '"axis":null' "$work/hand.glb" || fail "the hand-driven bulge's record has an axis"
+matches arm_hand "$work/hand.glb" "$work/demo/wire/hand.gltf" random
+
 # Nothing allocated per update().
-run node "$check" allocations "$arm_baked"
-echo "$out"
-[ "$status" -eq 0 ] || fail "update() allocates: $out $err"
+for baked in "$arm_baked" "$work/hand.glb"; do
+  run node "$check" allocations "$baked"
+  echo "$out"
+  [ "$status" -eq 0 ] || fail "update() allocates on $baked: $out $err"
+done
 
 # A record of another version is refused, naming the mesh.
 python3 - "$arm_baked" "$work/v2.glb" <<'EOF2' || fail "cannot write the version 2 file"

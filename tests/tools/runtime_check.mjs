@@ -166,6 +166,9 @@ function nodeObjects(gltf) {
   return out;
 }
 
+// What the poses are, for the report.
+let described = '';
+
 // Functions that each put the scene into one pose, for CASE.
 async function poses(gltf, kind, clipsFile, updater) {
   const mixer = new AnimationMixer(gltf.scene);
@@ -174,6 +177,7 @@ async function poses(gltf, kind, clipsFile, updater) {
   if (kind === 'random') {
     const next = random(20261217);
     const drivers = [...new Set(updater.targets.map((t) => t.driver))];
+    described = ` (${drivers.map((d) => d.name).join(', ')})`;
     const axis = new Vector3();
     const turn = new Quaternion();
     const out = [];
@@ -216,6 +220,8 @@ async function poses(gltf, kind, clipsFile, updater) {
     b.setEffectiveWeight(0.7);
   }
   const offset = clips[1] ? 0 : first.duration / 2;
+  described = second ? ` ('${first.name}' 30 % with '${second.name}'${offset ? ` ${offset.toFixed(3)} s later` : ''} 70 %)`
+                     : ` ('${first.name}' of ${path.basename(clipsFile)})`;
   const out = [];
   const count = 8;
   for (let p = 0; p < count; ++p) {
@@ -386,7 +392,7 @@ async function pose(bulge, baked, scene, kind, work, limitText, clipsFile) {
   if (compared === 0) die(`${baked}: no vertex compared`, 1);
   if (largestAmount === 0 || largestBulge === 0) die(`${baked}: '${kind}': no bulge moves any vertex`, 1);
   const fraction = largest / largestBulge;
-  console.log(`${path.basename(baked)} '${kind}': ${poseList.length} poses, ${updater.targets.length} bulge ` +
+  console.log(`${path.basename(baked)} '${kind}'${described}: ${poseList.length} poses, ${updater.targets.length} bulge ` +
               `targets, largest difference from bulge deform ${largest.toExponential(3)} = ` +
               `${(fraction * 100).toFixed(4)} % of the largest bulge displacement ` +
               `${largestBulge.toExponential(3)} (limit ${(limit * 100).toFixed(2)} %)`);
