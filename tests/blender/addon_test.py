@@ -1,7 +1,7 @@
 """Headless test of the Blender add-on (tests/cli/blender_addon_test.sh runs it):
 
     blender -b --factory-startup --python-exit-code 1 --python addon_test.py -- \
-        ZIP BULGE_FOR_BAKE BULGE WORK ARM_PROJECT [BCN_PROJECT]
+        ZIP BULGE WORK ARM_PROJECT [BCN_PROJECT]
 
 Installs the add-on from its zip into the user scripts folder the environment names. For
 each character (the demo arm of `bulge demo`; BCN_Epileptic of assimp-testmodels when its
@@ -21,8 +21,8 @@ import bpy
 from mathutils import Matrix, Quaternion, Vector, kdtree
 
 ARGS = sys.argv[sys.argv.index("--") + 1:]
-ZIP, BULGE_FOR_BAKE, BULGE, WORK, ARM_PROJECT = ARGS[:5]
-BCN_PROJECT = ARGS[5] if len(ARGS) > 5 else None
+ZIP, BULGE, WORK, ARM_PROJECT = ARGS[:4]
+BCN_PROJECT = ARGS[4] if len(ARGS) > 4 else None
 
 
 def check(condition, message):
@@ -42,7 +42,7 @@ check(os.path.realpath(bulgekit_blender.__file__).startswith(os.path.realpath(us
       % (bulgekit_blender.__file__, user_scripts))
 prefs = bpy.context.preferences
 check(not prefs.filepaths.use_scripts_auto_execute, "Auto Run Python Scripts is on")
-prefs.addons["bulgekit_blender"].preferences.bulge_path = BULGE_FOR_BAKE
+prefs.addons["bulgekit_blender"].preferences.bulge_path = BULGE
 
 
 def clear_scene():
@@ -270,7 +270,7 @@ if BCN_PROJECT:
 # turned by the same armature-space rotation; the shoulder's bulge must be the deformer's A
 # computed here from that rotation (factor 1, angle 90, the elbow's bone along +X).
 demo_bake = os.path.join(WORK, "demo_bulged.glb")
-run = subprocess.run([BULGE_FOR_BAKE, "bake", os.path.join(ARM_PROJECT, "wire", "arm.gltf"),
+run = subprocess.run([BULGE, "bake", os.path.join(ARM_PROJECT, "wire", "arm.gltf"),
                       "-o", demo_bake, "--project", ARM_PROJECT], capture_output=True,
                      text=True)
 check(run.returncode == 0, "bulge bake of the demo arm failed: " + run.stdout + run.stderr)

@@ -22,22 +22,10 @@ mkdir -p "$work/bcn/wire"
 run assimp export "$source_x" "$work/bcn/wire/BCN_Epileptic.glb" -fglb2
 [ "$status" -eq 0 ] || fail "assimp could not convert $source_x: $out $err"
 
-# Until bulge bake writes the runtime record itself (docs/runtime.md), the test adds it from
-# the glTF as its schema says; write_record.py leaves a bake that already holds one alone.
-cat >"$work/bulge_for_bake" <<WRAPPER
-#!/usr/bin/env bash
-set -e
-"$BULGE" "\$@"
-out=""
-while [ \$# -gt 0 ]; do [ "\$1" = -o ] && out="\$2"; shift; done
-[ -n "\$out" ] && python3 "$SOURCE_DIR/tests/blender/write_record.py" "\$out"
-WRAPPER
-chmod +x "$work/bulge_for_bake"
-
 run env BLENDER_USER_SCRIPTS="$work/scripts" BLENDER_USER_CONFIG="$work/config" \
   blender -b --factory-startup --python-exit-code 1 \
   --python "$SOURCE_DIR/tests/blender/addon_test.py" -- \
-  "$zip" "$work/bulge_for_bake" "$BULGE" "$work/bake" "$work/demo" "$work/bcn"
+  "$zip" "$BULGE" "$work/bake" "$work/demo" "$work/bcn"
 echo "$out" | grep -E "(driver of|shape key values|largest difference|bone_heuristic)" || true
 [ "$status" = 0 ] || fail "the Blender add-on test failed (exit $status)"$'\n'"$out"$'\n'"$err"
 assert_contains "$out" "blender add-on test passed"
