@@ -42,6 +42,7 @@
 #include "bench_support.h"
 #include "bulgekit/deformer.h"
 #include "bulgekit/thread_pool.h"
+#include "deformer_internal.h"
 
 namespace {
 
@@ -213,12 +214,11 @@ FrameRig& frameRig() {
 // The kernel tiers this CPU can run, each measured in the same run so that a
 // machine with AVX-512 also shows the AVX2 figures (docs/deformer.md).
 struct Tier {
-  detail::Kernel kernel;
+  Kernel kernel;
   const char* name;
 };
-constexpr Tier kTiers[] = {{detail::Kernel::kScalar, "scalar"},
-                           {detail::Kernel::kAvx2, "avx2"},
-                           {detail::Kernel::kAvx512, "avx512"}};
+constexpr Tier kTiers[] = {
+    {Kernel::kScalar, "scalar"}, {Kernel::kAvx2, "avx2"}, {Kernel::kAvx512, "avx512"}};
 
 // Positions, joint indices, weights in, positions out; the fields; the
 // normals in and out; and the original index of each vertex of a scattered
@@ -243,7 +243,7 @@ void reportBytes(benchmark::State& state, std::chrono::steady_clock::time_point 
                            static_cast<double>(state.iterations()) / wall.count() / 1e9;
 }
 
-void runFrame(benchmark::State& state, detail::Kernel kernel, const BoundMesh& bound,
+void runFrame(benchmark::State& state, Kernel kernel, const BoundMesh& bound,
               std::span<const float> amounts, bool normals) {
   FrameRig& rig = frameRig();
   ThreadPool& threads = pool(state.range(0));
@@ -252,29 +252,29 @@ void runFrame(benchmark::State& state, detail::Kernel kernel, const BoundMesh& b
   if (normals) normals_out = rig.normals;
   const auto start = std::chrono::steady_clock::now();
   for (auto _ : state) {
-    const bool ok = detail::deformFrameWith(kernel, bound, rig.pose, amounts, rig.positions,
-                                            normals_out, threads, scratch);
+    const bool ok = deformFrameWith(kernel, bound, rig.pose, amounts, rig.positions, normals_out,
+                                    threads, scratch);
     benchmark::DoNotOptimize(ok);
     benchmark::ClobberMemory();
   }
   reportBytes(state, start, frameBytes(detail::frameLayout(bound), !amounts.empty(), normals));
 }
 
-void frameNoBulge(benchmark::State& state, detail::Kernel kernel) {
+void frameNoBulge(benchmark::State& state, Kernel kernel) {
   runFrame(state, kernel, frameRig().plain, {}, false);
 }
 
 // The same bytes as the no-bulge frame (compare with BoundMixedJoints), but
 // no sixteen neighbours share their joints.
-void frameNoBulgeMixedJoints(benchmark::State& state, detail::Kernel kernel) {
+void frameNoBulgeMixedJoints(benchmark::State& state, Kernel kernel) {
   runFrame(state, kernel, frameRig().mixed, {}, false);
 }
 
-void frameNoBulgeNormals(benchmark::State& state, detail::Kernel kernel) {
+void frameNoBulgeNormals(benchmark::State& state, Kernel kernel) {
   runFrame(state, kernel, frameRig().plain, {}, true);
 }
 
-void frameBulge16(benchmark::State& state, detail::Kernel kernel) {
+void frameBulge16(benchmark::State& state, Kernel kernel) {
   FrameRig& rig = frameRig();
   if (rig.bulged.fields.size() != 16) {
     state.SkipWithError("the rig did not bind 16 bulged joints");
@@ -388,18 +388,18 @@ __attribute__((target("avx512f,avx512bw,avx2,fma"))) void boundAvx512(
   boundPiecesBody<kNormals>(layout, amounts, first, last, out, nout);
 }
 
-BoundFn boundFor(detail::Kernel kernel, bool normals) {
+BoundFn boundFor(Kernel kernel, bool normals) {
   switch (kernel) {
-    case detail::Kernel::kAvx512:
+    case Kernel::kAvx512:
       return normals ? boundAvx512<true> : boundAvx512<false>;
-    case detail::Kernel::kAvx2:
+    case Kernel::kAvx2:
       return normals ? boundAvx2<true> : boundAvx2<false>;
     default:
       return normals ? boundScalar<true> : boundScalar<false>;
   }
 }
 
-void runBound(benchmark::State& state, detail::Kernel kernel, const BoundMesh& bound,
+void runBound(benchmark::State& state, Kernel kernel, const BoundMesh& bound,
               std::span<const float> amounts, bool normals) {
   FrameRig& rig = frameRig();
   ThreadPool& threads = pool(state.range(0));
@@ -418,19 +418,19 @@ void runBound(benchmark::State& state, detail::Kernel kernel, const BoundMesh& b
   reportBytes(state, start, frameBytes(layout, !amounts.empty(), normals));
 }
 
-void frameBound(benchmark::State& state, detail::Kernel kernel) {
+void frameBound(benchmark::State& state, Kernel kernel) {
   runBound(state, kernel, frameRig().plain, {}, false);
 }
 
-void frameBoundMixedJoints(benchmark::State& state, detail::Kernel kernel) {
+void frameBoundMixedJoints(benchmark::State& state, Kernel kernel) {
   runBound(state, kernel, frameRig().mixed, {}, false);
 }
 
-void frameBoundNormals(benchmark::State& state, detail::Kernel kernel) {
+void frameBoundNormals(benchmark::State& state, Kernel kernel) {
   runBound(state, kernel, frameRig().plain, {}, true);
 }
 
-void frameBoundBulge16(benchmark::State& state, detail::Kernel kernel) {
+void frameBoundBulge16(benchmark::State& state, Kernel kernel) {
   FrameRig& rig = frameRig();
   runBound(state, kernel, rig.bulged, rig.amounts, false);
 }
@@ -519,7 +519,7 @@ BENCHMARK(BM_BindAllVertices)->Apply(threadArgs);
 
 // Every frame benchmark once per tier, named BM_Frame<What>/<tier>/threads:N.
 [[maybe_unused]] const bool kFramesRegistered = [] {
-  using Fn = void (*)(benchmark::State&, detail::Kernel);
+  using Fn = void (*)(benchmark::State&, Kernel);
   const std::pair<const char*, Fn> frames[] = {
       {"BM_FrameBound", frameBound},
       {"BM_FrameNoBulge", frameNoBulge},
@@ -531,7 +531,7 @@ BENCHMARK(BM_BindAllVertices)->Apply(threadArgs);
       {"BM_FrameBulge16", frameBulge16},
   };
   for (const Tier& tier : kTiers) {
-    if (!detail::kernelAvailable(tier.kernel)) continue;
+    if (!kernelAvailable(tier.kernel)) continue;
     for (const auto& [name, fn] : frames) {
       benchmark::RegisterBenchmark((std::string(name) + "/" + tier.name).c_str(), fn, tier.kernel)
           ->Apply(threadArgs);

@@ -41,7 +41,7 @@ void BM_PreviewKeypointMoved(benchmark::State& state) {
     high = !high;
     d.sections[0].keypoints[1].y = high ? 0.25 : 0.2;
     PreviewEngine::Frame frame = engine.compute(d, 90);
-    if (!frame.error.empty() || frame.bind_ms == 0) {
+    if (!frame.error.empty() || !frame.rebound) {
       state.SkipWithError("the keypoint's move did not rebind");
       return;
     }

@@ -8,6 +8,7 @@
 #include <memory>
 #include <numbers>
 
+#include "linear_algebra.h"
 #include "picture_common.h"
 
 namespace bulgekit {
@@ -19,29 +20,6 @@ using picture::Weight;
 
 using SurfacePtr = std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)>;
 using CairoPtr = std::unique_ptr<cairo_t, decltype(&cairo_destroy)>;
-
-// ---------------------------------------------------------------------------
-// Small vector math, in double: a few thousand triangles do not need SIMD.
-
-Point3 add(const Point3& a, const Point3& b) {
-  return {a[0] + b[0], a[1] + b[1], a[2] + b[2]};
-}
-Point3 sub(const Point3& a, const Point3& b) {
-  return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
-}
-Point3 mul(const Point3& a, double s) {
-  return {a[0] * s, a[1] * s, a[2] * s};
-}
-double dot(const Point3& a, const Point3& b) {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-Point3 cross(const Point3& a, const Point3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-Point3 normalize(const Point3& a) {
-  const double length = std::sqrt(dot(a, a));
-  return length > 0 ? mul(a, 1 / length) : Point3{0, 0, 0};
-}
 
 struct Basis {
   Point3 right, up, forward;
@@ -62,8 +40,8 @@ Basis viewBasis(View view) {
   const double elevation = 25 * std::numbers::pi / 180;
   const Point3 eye = {std::sin(azimuth) * std::cos(elevation), std::sin(elevation),
                       std::cos(azimuth) * std::cos(elevation)};
-  const Point3 right = normalize(cross({0, 1, 0}, eye));
-  return {right, cross(eye, right), mul(eye, -1)};
+  const Point3 right = unit(cross({0, 1, 0}, eye));
+  return {right, cross(eye, right), scale(eye, -1)};
 }
 
 Point3 vertex(std::span<const float> array, std::size_t i) {
@@ -166,12 +144,12 @@ struct Lights {
 };
 
 Lights cameraLights(const Camera& camera) {
-  const Point3 view = mul(camera.forward, -1);
+  const Point3 view = scale(camera.forward, -1);
   const Point3 key =
-      normalize(add(add(mul(camera.right, -0.55), mul(camera.up, 0.75)), mul(view, 0.6)));
+      unit(add(add(scale(camera.right, -0.55), scale(camera.up, 0.75)), scale(view, 0.6)));
   const Point3 fill =
-      normalize(add(add(mul(camera.right, 0.7), mul(camera.up, -0.25)), mul(view, 0.45)));
-  return {key, fill, normalize(add(key, view)), view, camera.up};
+      unit(add(add(scale(camera.right, 0.7), scale(camera.up, -0.25)), scale(view, 0.45)));
+  return {key, fill, unit(add(key, view)), view, camera.up};
 }
 
 std::array<double, 3> shade(const Point3& n, const std::array<double, 3>& albedo,
@@ -225,7 +203,7 @@ std::array<double, 3> rampColour(const std::array<float, 3>& base, double t) {
 std::vector<Point3> vertexNormals(const MeshView& mesh, std::size_t vertex_count) {
   std::vector<Point3> normals(vertex_count, Point3{0, 0, 0});
   if (!mesh.normals.empty()) {
-    for (std::size_t i = 0; i < vertex_count; ++i) normals[i] = normalize(vertex(mesh.normals, i));
+    for (std::size_t i = 0; i < vertex_count; ++i) normals[i] = unit(vertex(mesh.normals, i));
     return normals;
   }
   const std::size_t corners = mesh.indices.empty() ? vertex_count : mesh.indices.size();
@@ -238,7 +216,7 @@ std::vector<Point3> vertexNormals(const MeshView& mesh, std::size_t vertex_count
         cross(sub(vertex(mesh.positions, id[1]), a), sub(vertex(mesh.positions, id[2]), a));
     for (int k = 0; k < 3; ++k) normals[id[k]] = add(normals[id[k]], face);
   }
-  for (Point3& n : normals) n = normalize(n);
+  for (Point3& n : normals) n = unit(n);
   return normals;
 }
 
@@ -350,9 +328,9 @@ void rasterize(const MeshView& mesh, const Camera& camera, const RenderOptions& 
         } else {
           b0 = b1 = b2 = 1.0 / 3;
         }
-        Point3 n = normalize(
-            add(add(mul(normals[id[0]], b0), mul(normals[id[1]], b1)), mul(normals[id[2]], b2)));
-        if (dot(n, lights.view) < 0) n = mul(n, -1);
+        Point3 n = unit(add(add(scale(normals[id[0]], b0), scale(normals[id[1]], b1)),
+                            scale(normals[id[2]], b2)));
+        if (dot(n, lights.view) < 0) n = scale(n, -1);
         std::array<double, 3> albedo = base;
         if (tinted) {
           const double value =
@@ -529,7 +507,7 @@ Camera fitCamera(View view, std::span<const MeshView> meshes, int width, int hei
   }
   const double mid[3] = {(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2};
   camera.center =
-      add(add(mul(basis.right, mid[0]), mul(basis.up, mid[1])), mul(basis.forward, mid[2]));
+      add(add(scale(basis.right, mid[0]), scale(basis.up, mid[1])), scale(basis.forward, mid[2]));
   const double free = std::clamp(1 - 2 * margin, 0.05, 1.0);
   const double extent_x = std::max(hi[0] - lo[0], 1e-12);
   const double extent_y = std::max(hi[1] - lo[1], 1e-12);

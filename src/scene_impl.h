@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bulgekit/scene.h"
+#include "linear_algebra.h"
 #include "scene_uri.h"
 
 namespace bulgekit {
@@ -140,10 +141,5 @@ void decodeRestPose(SceneDocument::Impl& impl);
 
 [[nodiscard]] std::optional<std::string> writeFileAtomically(const std::filesystem::path& path,
                                                              const void* data, std::size_t size);
-
-[[nodiscard]] Mat4 multiply(const Mat4& a, const Mat4& b);
-[[nodiscard]] Mat4 inverse(const Mat4& m);
-[[nodiscard]] Mat4 composeTrs(const std::array<double, 3>& t, const std::array<double, 4>& r,
-                              const std::array<double, 3>& s);
 
 }  // namespace bulgekit

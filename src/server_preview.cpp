@@ -16,6 +16,7 @@
 #include "bulgekit/deformer.h"
 #include "bulgekit/scene.h"
 #include "bulgekit/server.h"
+#include "linear_algebra.h"
 
 namespace bulgekit {
 
@@ -25,18 +26,6 @@ using Clock = std::chrono::steady_clock;
 
 double millisecondsSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
-Mat4 multiply(const Mat4& a, const Mat4& b) {
-  Mat4 out{};
-  for (int c = 0; c < 4; ++c) {
-    for (int r = 0; r < 4; ++r) {
-      double sum = 0;
-      for (int k = 0; k < 4; ++k) sum += a[k * 4 + r] * b[c * 4 + k];
-      out[c * 4 + r] = sum;
-    }
-  }
-  return out;
 }
 
 // Where a joint stands in bind space: the translation of the inverse of its
@@ -62,29 +51,6 @@ Vec3 bindPosition(const Mat4& inverse_bind) {
   Vec3 out{};
   for (int r = 0; r < 3; ++r) out[r] = -(inv[r][0] * t[0] + inv[r][1] * t[1] + inv[r][2] * t[2]);
   return out;
-}
-
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-
-double length(const Vec3& v) {
-  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-}
-
-// T(c) · R(axis, angle) · T(−c): a rotation about the point c.
-Mat4 rotationAbout(const Vec3& c, const Vec3& axis, double radians) {
-  const double x = axis[0], y = axis[1], z = axis[2];
-  const double co = std::cos(radians), si = std::sin(radians), t = 1 - co;
-  const double r[3][3] = {{t * x * x + co, t * x * y - si * z, t * x * z + si * y},
-                          {t * x * y + si * z, t * y * y + co, t * y * z - si * x},
-                          {t * x * z - si * y, t * y * z + si * x, t * z * z + co}};
-  Mat4 m = kIdentity;
-  for (int row = 0; row < 3; ++row) {
-    for (int col = 0; col < 3; ++col) m[col * 4 + row] = r[row][col];
-    m[12 + row] = c[row] - (r[row][0] * c[0] + r[row][1] * c[1] + r[row][2] * c[2]);
-  }
-  return m;
 }
 
 struct Slot {
@@ -146,13 +112,13 @@ struct PreviewEngine::Impl {
       }
       const Vec3 bone = field.driver_has_child ? field.driver_axis : field.axis;
       Vec3 axis = cross(bone, field.reference);
-      double norm = length(axis);
-      if (norm < 1e-9) {
+      double size = norm(axis);
+      if (size < 1e-9) {
         axis = field.binormal;
-        norm = length(axis);
+        size = norm(axis);
       }
-      if (norm < 1e-9) continue;
-      for (double& v : axis) v /= norm;
+      if (size < 1e-9) continue;
+      for (double& v : axis) v /= size;
       const Vec3 centre = bindPosition(skeleton.joints[field.driver].inverse_bind);
       turns[field.driver] = rotationAbout(centre, axis, degrees * M_PI / 180.0);
     }
@@ -219,6 +185,7 @@ PreviewEngine::Frame PreviewEngine::compute(const Definition& definition, double
   if (!impl_->bound_definition || *impl_->bound_definition != shape) {
     const Clock::time_point start = Clock::now();
     impl_->rebind(shape);
+    frame.rebound = true;
     frame.bind_ms = millisecondsSince(start);
   }
   const Clock::time_point start = Clock::now();

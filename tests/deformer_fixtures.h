@@ -10,49 +10,28 @@
 #include <string>
 #include <vector>
 
+#include "../src/linear_algebra.h"
 #include "bulgekit/catalogue.h"
 #include "bulgekit/deformer.h"
 #include "bulgekit/rig.h"
 
 namespace bulgekit::fixtures {
 
+// The tests' formulas read as maths; the arithmetic is the library's toolbox.
 inline Vec3 operator+(const Vec3& a, const Vec3& b) {
-  return {a[0] + b[0], a[1] + b[1], a[2] + b[2]};
+  return add(a, b);
 }
 inline Vec3 operator-(const Vec3& a, const Vec3& b) {
-  return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+  return sub(a, b);
 }
 inline Vec3 operator*(double s, const Vec3& a) {
-  return {s * a[0], s * a[1], s * a[2]};
-}
-inline double dot(const Vec3& a, const Vec3& b) {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-inline Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+  return scale(a, s);
 }
 inline double length(const Vec3& a) {
-  return std::sqrt(dot(a, a));
+  return norm(a);
 }
 inline Vec3 normalized(const Vec3& a) {
-  return (1 / length(a)) * a;
-}
-
-inline Mat4 multiply(const Mat4& a, const Mat4& b) {
-  Mat4 m{};
-  for (int c = 0; c < 4; ++c) {
-    for (int r = 0; r < 4; ++r) {
-      double sum = 0;
-      for (int k = 0; k < 4; ++k) sum += a[k * 4 + r] * b[c * 4 + k];
-      m[c * 4 + r] = sum;
-    }
-  }
-  return m;
-}
-
-// The matrix with columns x, y, z (the linear part) and translation t.
-inline Mat4 fromColumns(const Vec3& x, const Vec3& y, const Vec3& z, const Vec3& t) {
-  return {x[0], x[1], x[2], 0, y[0], y[1], y[2], 0, z[0], z[1], z[2], 0, t[0], t[1], t[2], 1};
+  return unit(a);
 }
 
 // The inverse of a rotation plus translation.
@@ -69,25 +48,9 @@ inline Mat4 inverseRigid(const Mat4& m) {
   return inverse;
 }
 
-inline Vec3 transformPoint(const Mat4& m, const Vec3& p) {
-  Vec3 out{};
-  for (int r = 0; r < 3; ++r) out[r] = m[r] * p[0] + m[4 + r] * p[1] + m[8 + r] * p[2] + m[12 + r];
-  return out;
-}
-
-// A rotation by `degrees` about `axis` through `center` (Rodrigues).
+// A rotation by `degrees` about `axis` through `center`.
 inline Mat4 rotationAbout(const Vec3& axis, double degrees, const Vec3& center = {0, 0, 0}) {
-  const Vec3 k = normalized(axis);
-  const double angle = degrees * std::numbers::pi / 180;
-  const double c = std::cos(angle);
-  const double s = std::sin(angle);
-  const double t = 1 - c;
-  const Vec3 x = {t * k[0] * k[0] + c, t * k[0] * k[1] + s * k[2], t * k[0] * k[2] - s * k[1]};
-  const Vec3 y = {t * k[0] * k[1] - s * k[2], t * k[1] * k[1] + c, t * k[1] * k[2] + s * k[0]};
-  const Vec3 z = {t * k[0] * k[2] + s * k[1], t * k[1] * k[2] - s * k[0], t * k[2] * k[2] + c};
-  const Mat4 rotation = fromColumns(x, y, z, {0, 0, 0});
-  Vec3 moved = transformPoint(rotation, center);
-  return fromColumns(x, y, z, center - moved);
+  return bulgekit::rotationAbout(center, normalized(axis), degrees * std::numbers::pi / 180);
 }
 
 // A joint's bind pose: where it sits and its local axes (orthonormal).

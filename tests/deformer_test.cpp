@@ -1,4 +1,4 @@
-// The deformer against DESIGN.md §5, on rigs whose answer is known in closed
+// The deformer against docs/deformer.md, on rigs whose answer is known in closed
 // form, and its kernels and threads against each other.
 #include "bulgekit/deformer.h"
 
@@ -11,6 +11,7 @@
 #include <random>
 #include <vector>
 
+#include "../src/deformer_internal.h"
 #include "bulgekit/profile.h"
 #include "bulgekit/thread_pool.h"
 #include "deformer_fixtures.h"
@@ -73,7 +74,7 @@ struct Frame {
 };
 
 Frame deform(const BoundMesh& bound, const Pose& pose, unsigned threads = 1,
-             detail::Kernel kernel = detail::Kernel::kAuto) {
+             Kernel kernel = Kernel::kAuto) {
   ThreadPool pool(threads);
   FrameScratch scratch;
   const std::vector<BulgeAmount> bends = computeAmounts(bound, pose);
@@ -82,8 +83,8 @@ Frame deform(const BoundMesh& bound, const Pose& pose, unsigned threads = 1,
   Frame frame;
   frame.positions.resize(3 * bound.vertex_count);
   frame.normals.resize(3 * bound.vertex_count);
-  EXPECT_TRUE(detail::deformFrameWith(kernel, bound, pose, amounts, frame.positions, frame.normals,
-                                      pool, scratch));
+  EXPECT_TRUE(
+      deformFrameWith(kernel, bound, pose, amounts, frame.positions, frame.normals, pool, scratch));
   return frame;
 }
 
@@ -676,23 +677,22 @@ RandomRig randomRig(int influences, bool sorted, std::uint32_t seed, bool banded
   return rig;
 }
 
-Frame runKernel(const BoundMesh& bound, const RandomRig& rig, detail::Kernel kernel,
-                unsigned threads, bool normals = true) {
+Frame runKernel(const BoundMesh& bound, const RandomRig& rig, Kernel kernel, unsigned threads,
+                bool normals = true) {
   ThreadPool pool(threads);
   FrameScratch scratch;
   Frame frame;
   frame.positions.assign(3 * bound.vertex_count, -1.0f);
   if (normals) frame.normals.assign(3 * bound.vertex_count, -1.0f);
-  EXPECT_TRUE(detail::deformFrameWith(kernel, bound, rig.pose, rig.amounts, frame.positions,
-                                      frame.normals, pool, scratch));
+  EXPECT_TRUE(deformFrameWith(kernel, bound, rig.pose, rig.amounts, frame.positions, frame.normals,
+                              pool, scratch));
   return frame;
 }
 
-std::vector<detail::Kernel> availableKernels() {
-  std::vector<detail::Kernel> kernels;
-  for (detail::Kernel k :
-       {detail::Kernel::kScalar, detail::Kernel::kAvx2, detail::Kernel::kAvx512}) {
-    if (detail::kernelAvailable(k)) kernels.push_back(k);
+std::vector<Kernel> availableKernels() {
+  std::vector<Kernel> kernels;
+  for (Kernel k : {Kernel::kScalar, Kernel::kAvx2, Kernel::kAvx512}) {
+    if (kernelAvailable(k)) kernels.push_back(k);
   }
   return kernels;
 }
@@ -750,7 +750,7 @@ TEST(Deformer, KernelsMatchTheScalarReference) {
         }
         conditioned[v] = length(n) > 0.2;
       }
-      for (detail::Kernel kernel : availableKernels()) {
+      for (Kernel kernel : availableKernels()) {
         SCOPED_TRACE(testing::Message() << "kernel " << static_cast<int>(kernel));
         for (bool normals : {true, false}) {
           const Frame frame = runKernel(bound.bound, rig, kernel, 1, normals);
@@ -787,7 +787,7 @@ TEST(Deformer, OneAndTwoThreadsGiveIdenticalFrames) {
   for (bool sorted : {true, false}) {
     const RandomRig rig = randomRig(4, sorted, 21, sorted);
     const BindResult bound = bindOk(rig.skeleton, rig.mesh, rig.catalogue);
-    for (detail::Kernel kernel : availableKernels()) {
+    for (Kernel kernel : availableKernels()) {
       const Frame one = runKernel(bound.bound, rig, kernel, 1);
       const Frame two = runKernel(bound.bound, rig, kernel, 2);
       EXPECT_EQ(one.positions, two.positions);

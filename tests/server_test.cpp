@@ -1066,12 +1066,15 @@ TEST(PreviewEngine, RebindsOnlyWhenTheDefinitionChanges) {
   const PreviewEngine::Frame first = engine.compute(d, 90);
   ASSERT_TRUE(first.error.empty()) << first.error;
   ASSERT_EQ(first.positions.size(), engine.vertexCount() * 3);
+  EXPECT_TRUE(first.rebound) << "the first call binds";
   const PreviewEngine::Frame bend_only = engine.compute(d, 45);
   EXPECT_EQ(bend_only.bind_ms, 0.0) << "the bend alone must not rebind";
+  EXPECT_FALSE(bend_only.rebound);
   d.sections[0].keypoints[1].y = 0.25;
   const PreviewEngine::Frame moved = engine.compute(d, 90);
   ASSERT_TRUE(moved.error.empty());
   EXPECT_GT(moved.bind_ms, 0.0);
+  EXPECT_TRUE(moved.rebound);
   EXPECT_GT(maxDifference(first.positions, moved.positions), 1e-3);
   ::testing::Test::RecordProperty("keypoint_moved_ms",
                                   std::to_string(moved.bind_ms + moved.frame_ms));

@@ -1,4 +1,4 @@
-// bulgekit/deformer.h: muscle bulges on a skinned mesh (DESIGN.md §5 and §6).
+// bulgekit/deformer.h: muscle bulges on a skinned mesh (docs/deformer.md).
 //
 // Three steps, in the manner of ozz-animation's offline builders and runtime
 // jobs:
@@ -66,9 +66,8 @@ struct BulgeField {
   std::vector<float> normal_deltas;
 };
 
-namespace detail {
+// What a frame reads of a bound mesh, in the deformer's own layout; opaque.
 struct BoundData;
-}
 
 // A mesh ready to be deformed. Move-only. Each frame reads it only; the one
 // piece of state it holds for frames is a scratch buffer (see deformFrame).
@@ -80,7 +79,6 @@ struct BoundMesh {
   // amount is given per entry, in this order. `factor`, `angle`, `driver*`
   // may be changed after binding: computeAmounts reads them.
   std::vector<BulgeField> fields;
-  std::unique_ptr<detail::BoundData> data;  // the frame's own layout; null when binding failed
 
   BoundMesh();
   ~BoundMesh();
@@ -88,7 +86,11 @@ struct BoundMesh {
   BoundMesh& operator=(BoundMesh&&) noexcept;
 
   // True when the mesh was bound and can be deformed.
-  [[nodiscard]] bool valid() const { return data != nullptr; }
+  [[nodiscard]] bool valid() const { return data_ != nullptr; }
+
+ private:
+  friend struct BoundMeshAccess;     // the deformer's own files (src/deformer_internal.h)
+  std::unique_ptr<BoundData> data_;  // null when binding failed
 };
 
 struct BindOptions {
@@ -197,9 +199,8 @@ inline constexpr std::string_view kNonFiniteResultMessage = "NaN or infinity in 
 // Whether every value is finite: the check behind kNonFiniteResultMessage.
 [[nodiscard]] bool allFinite(std::span<const float> values);
 
-// Implementation details exposed for tests and benchmarks; not a stable API.
-namespace detail {
-
+// The frame's kernel tier, chosen at run time (kAuto) or by the caller (for
+// tests and benchmarks that compare the tiers): docs/deformer.md, "Data layout".
 enum class Kernel { kAuto, kScalar, kAvx2, kAvx512 };
 
 // Whether this CPU (and build) can run `kernel`; kAuto and kScalar always can.
@@ -212,72 +213,5 @@ enum class Kernel { kAuto, kScalar, kAvx2, kAvx512 };
                                    std::span<const float> amounts, std::span<float> positions_out,
                                    std::span<float> normals_out, ThreadPool& pool,
                                    FrameScratch& scratch);
-
-// A plain double-precision version of deformFrame over the same bound data,
-// one vertex at a time on the calling thread, written straight from the
-// formula: the yardstick for the kernels. Same contract as deformFrame.
-[[nodiscard]] bool deformFrameReference(const BoundMesh& bound, const Pose& pose,
-                                        std::span<const float> amounts,
-                                        std::span<float> positions_out,
-                                        std::span<float> normals_out);
-
-// Pieces are at most this long.
-inline constexpr std::uint32_t kMaxPieceLength = 2048;
-
-// A stretch of internal vertex order [begin, end) over which the same fields
-// are non-zero: field_refs[refs_begin, refs_begin + refs_count). Its vertices
-// map to consecutive original vertices from out_begin, or, when `scattered`,
-// each to its own: vertex v to FrameLayout::order[v] (short runs of the
-// original order gathered into one piece).
-struct Piece {
-  std::uint32_t begin = 0;
-  std::uint32_t end = 0;
-  std::uint32_t out_begin = 0;
-  std::uint32_t refs_begin = 0;
-  std::uint32_t refs_count = 0;
-  std::uint32_t scattered = 0;
-};
-
-// One field over one piece. A full field stores its delta for the piece's
-// vertex v as the 3 floats at positions + 3 · (v − piece.begin). A compact
-// one stores 2 floats there (at 2 · (v − piece.begin)), β and γ, the delta
-// being β · (v − origin) + γ · axis with v the rest position. Normal deltas
-// are always 3 floats per vertex.
-struct FieldRef {
-  std::uint32_t field = 0;
-  std::uint32_t compact = 0;  // 1: 2 floats per vertex (β, γ)
-  const float* positions = nullptr;
-  const float* normals = nullptr;
-  float origin[3] = {};  // J, for compact fields
-  float axis[3] = {};    // a, for compact fields
-};
-
-// The arrays a frame reads, in internal (bone-sorted) vertex order. The float
-// arrays (the fields' too) are padded with 4 floats, so that a 16-byte load at
-// the last vertex stays inside them.
-struct FrameLayout {
-  std::size_t vertex_count = 0;
-  std::size_t joint_count = 0;
-  int influences = 4;
-  const float* positions = nullptr;       // 3 per vertex
-  const float* normals = nullptr;         // 3 per vertex
-  const std::uint16_t* joints = nullptr;  // `influences` per vertex
-  const float* weights = nullptr;         // `influences` per vertex
-  const std::uint32_t* order = nullptr;   // internal index -> original index
-  std::size_t field_floats = 0;           // floats stored for all fields' position deltas
-  std::span<const Piece> pieces;          // cover [0, vertex_count) in order
-  std::span<const FieldRef> field_refs;
-};
-
-// The layout of a valid bound mesh (empty spans for an invalid one).
-[[nodiscard]] FrameLayout frameLayout(const BoundMesh& bound);
-
-// Runs `kernel` (not kAuto; it must be available) over pieces [first, last)
-// of `layout`. `palette` holds 16 floats per joint: the skinning matrix,
-// column-major, its bottom row zero. `normals_out` may be null.
-void runKernel(Kernel kernel, const FrameLayout& layout, const float* palette, const float* amounts,
-               std::size_t first, std::size_t last, float* positions_out, float* normals_out);
-
-}  // namespace detail
 
 }  // namespace bulgekit

@@ -114,6 +114,7 @@ class PreviewEngine {
   struct Frame {
     std::vector<float> positions;  // x y z per vertex, every mesh in order, bind space
     std::vector<double> amounts;   // A of each bulged joint, mesh by mesh
+    bool rebound = false;          // whether this call rebound (the definition changed)
     double bind_ms = 0;            // time spent rebinding (0 when the binding was cached)
     double frame_ms = 0;           // time spent posing and deforming
     std::string error;             // empty on success (then positions are complete)

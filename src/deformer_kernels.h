@@ -1,0 +1,78 @@
+// The per-frame skinning kernels (internal): one portable, one for AVX2 +
+// FMA, one for AVX-512, one file each, all built into every binary with
+// per-function target attributes and picked at run time (docs/deformer.md,
+// "Data layout"), so the build needs no -march flag.
+//
+// Every kernel computes, per vertex v of a piece (internal order),
+//   M   = Σ_s w_s · palette[joint_s]
+//   out = M · (v + Σ_f A_f · field_f(v))
+// and writes it at the piece's original-order position. The palette's
+// matrices are 16 floats, column-major, bottom row zero, so a whole matrix is
+// one 512-bit register or two 256-bit ones and the blend is one FMA per
+// influence per register.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "deformer_internal.h"
+
+#if defined(__x86_64__) || defined(__i386__)
+#define BULGEKIT_X86 1
+#define BULGEKIT_AVX2 __attribute__((target("avx2,fma")))
+#define BULGEKIT_AVX512 __attribute__((target("avx512f,avx2,fma")))
+#endif
+
+namespace bulgekit::detail {
+
+// A kernel over pieces [first, last) of a layout, as runKernel calls it.
+using PiecesFn = void (*)(const FrameLayout&, const float*, const float*, std::size_t, std::size_t,
+                          float*, float*);
+
+// The instance of a kernel family (Family<kInfluences, kNormals>::fn) for a
+// mesh's influences (4 or 8) and whether normals are wanted.
+template <template <int, bool> class Family>
+PiecesFn choose(int influences, bool normals) {
+  if (influences == 8) return normals ? Family<8, true>::fn : Family<8, false>::fn;
+  return normals ? Family<4, true>::fn : Family<4, false>::fn;
+}
+
+// Where one piece's arrays start: its fields, its vertices' rest positions,
+// normals, slots, and its outputs (nout null without normals).
+struct PieceArrays {
+  const FieldRef* refs;
+  std::uint32_t refs_count;
+  std::size_t count;  // vertices
+  const float* positions;
+  const float* normals;
+  const std::uint16_t* joints;
+  const float* weights;
+  float* out;
+  float* nout;
+};
+
+// The prologue of every kernel's piece loop. Inlined into each kernel, whose
+// target it then takes.
+template <int kInfluences, bool kNormals>
+[[gnu::always_inline]] inline PieceArrays pieceArrays(const FrameLayout& layout, std::size_t p,
+                                                      float* positions_out, float* normals_out) {
+  const Piece& piece = layout.pieces[p];
+  return {layout.field_refs.data() + piece.refs_begin,
+          piece.refs_count,
+          std::size_t{piece.end - piece.begin},
+          layout.positions + 3 * std::size_t{piece.begin},
+          layout.normals + 3 * std::size_t{piece.begin},
+          layout.joints + std::size_t{piece.begin} * kInfluences,
+          layout.weights + std::size_t{piece.begin} * kInfluences,
+          positions_out + 3 * std::size_t{piece.out_begin},
+          kNormals ? normals_out + 3 * std::size_t{piece.out_begin} : nullptr};
+}
+
+#ifdef BULGEKIT_X86
+// The AVX2 + FMA kernel (deformer_kernels_avx2.cpp) and the AVX-512 one
+// (deformer_kernels_avx512.cpp) for a mesh's influences and normals.
+[[nodiscard]] PiecesFn avx2Kernel(int influences, bool normals);
+[[nodiscard]] PiecesFn avx512Kernel(int influences, bool normals);
+#endif
+
+}  // namespace bulgekit::detail

@@ -1,0 +1,369 @@
+// The AVX2 + FMA kernel (deformer_kernels.h): eight vertices at a time where
+// they share their joints, one at a time elsewhere.
+#include <immintrin.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+
+#include "deformer_kernels.h"
+
+#ifdef BULGEKIT_X86
+
+namespace bulgekit::detail {
+namespace {
+
+// ---------------------------------------------------------------------------
+// AVX2 + FMA: one vertex at a time, a matrix in two 256-bit halves
+// ([c0 c1] and [c2 c3]).
+
+template <int kInfluences>
+BULGEKIT_AVX2 inline void blendAvx2(const float* palette, const std::uint16_t* joints,
+                                    const float* weights, __m256& low, __m256& high) {
+  const float* m = palette + 16 * std::size_t{joints[0]};
+  __m256 w = _mm256_broadcast_ss(weights);
+  low = _mm256_mul_ps(_mm256_load_ps(m), w);
+  high = _mm256_mul_ps(_mm256_load_ps(m + 8), w);
+  for (int s = 1; s < kInfluences; ++s) {
+    m = palette + 16 * std::size_t{joints[s]};
+    w = _mm256_broadcast_ss(weights + s);
+    low = _mm256_fmadd_ps(_mm256_load_ps(m), w, low);
+    high = _mm256_fmadd_ps(_mm256_load_ps(m + 8), w, high);
+  }
+}
+
+// M · (x, y, z, last) for the vector in the low lanes of `v`.
+BULGEKIT_AVX2 inline __m128 transformAvx2(__m256 low, __m256 high, __m128 v, __m256 last) {
+  const __m256 wide = _mm256_castps128_ps256(v);
+  const __m256 xy = _mm256_permutevar8x32_ps(wide, _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1));
+  const __m256 z = _mm256_permutevar8x32_ps(wide, _mm256_set1_epi32(2));
+  const __m256 zw = _mm256_blend_ps(z, last, 0xF0);
+  const __m256 r = _mm256_fmadd_ps(high, zw, _mm256_mul_ps(low, xy));
+  return _mm_add_ps(_mm256_castps256_ps128(r), _mm256_extractf128_ps(r, 1));
+}
+
+// Stores x y z; a 16-byte store is cheaper but would write into the next
+// vertex, which belongs to another piece (maybe another thread) at the end.
+BULGEKIT_AVX2 inline void store3Avx2(float* at, __m128 v, bool last) {
+  if (!last) {
+    _mm_storeu_ps(at, v);
+  } else {
+    _mm_storel_pi(reinterpret_cast<__m64*>(at), v);
+    _mm_store_ss(at + 2, _mm_movehl_ps(v, v));
+  }
+}
+
+// compactDelta for one vertex in the low three lanes (the fourth is garbage).
+BULGEKIT_AVX2 inline __m128 compactDeltaAvx2(const FieldRef& ref, __m128 v,
+                                             const float* beta_gamma) {
+  const __m128 e = _mm_sub_ps(v, _mm_setr_ps(ref.origin[0], ref.origin[1], ref.origin[2], 0.0f));
+  const __m128 axis = _mm_setr_ps(ref.axis[0], ref.axis[1], ref.axis[2], 0.0f);
+  return _mm_fmadd_ps(_mm_broadcast_ss(beta_gamma), e,
+                      _mm_mul_ps(_mm_broadcast_ss(beta_gamma + 1), axis));
+}
+
+// 1 / sqrt(x) where x > 0, else 0: the 12-bit estimate and one Newton step
+// (a relative error of about 2e-7, below the 1e-6 docs/deformer.md allows),
+// far cheaper than a square root and a division.
+BULGEKIT_AVX2 inline __m256 inverseSqrtAvx2(__m256 x) {
+  const __m256 positive = _mm256_cmp_ps(x, _mm256_setzero_ps(), _CMP_GT_OQ);
+  const __m256 y = _mm256_and_ps(_mm256_rsqrt_ps(x), positive);
+  // y · (1.5 − 0.5 · x · y²)
+  const __m256 half_xy = _mm256_mul_ps(_mm256_mul_ps(_mm256_set1_ps(0.5f), x), y);
+  return _mm256_mul_ps(y, _mm256_fnmadd_ps(half_xy, y, _mm256_set1_ps(1.5f)));
+}
+
+BULGEKIT_AVX2 inline __m128 normaliseAvx2(__m128 v) {
+  const __m128 length2 = _mm_dp_ps(v, v, 0x7F);
+  return _mm_mul_ps(v, _mm256_castps256_ps128(inverseSqrtAvx2(_mm256_castps128_ps256(length2))));
+}
+
+// ---------------------------------------------------------------------------
+// AVX2, eight vertices that weigh on the same four joints (binding puts every
+// vertex's slots in a canonical order, so such runs are the rule on a real
+// mesh): each matrix element is one broadcast for all eight, and the vertices
+// are processed as structure of arrays, x, y, z and each slot's weight one
+// register of eight lanes. The transform-then-blend
+//   out = Σ_s w_s · (P_s · v)
+// is 12 FMAs per slot for eight vertices, where the one-vertex path spends 2
+// per slot per vertex on the blend plus the transform and its lane shuffles.
+
+struct Soa8 {
+  __m256 x, y, z;
+};
+
+// Eight vertices' x y z, as the three registers of 24 consecutive floats.
+struct Aos8 {
+  __m256 a, b, c;
+};
+
+BULGEKIT_AVX2 inline Aos8 loadAos8(const float* at) {
+  return {_mm256_loadu_ps(at), _mm256_loadu_ps(at + 8), _mm256_loadu_ps(at + 16)};
+}
+
+BULGEKIT_AVX2 inline Aos8 fmaddAos8(__m256 amount, Aos8 delta, Aos8 v) {
+  return {_mm256_fmadd_ps(amount, delta.a, v.a), _mm256_fmadd_ps(amount, delta.b, v.b),
+          _mm256_fmadd_ps(amount, delta.c, v.c)};
+}
+
+// Vertices 0..3 in the low 128-bit lanes and 4..7 in the high ones.
+BULGEKIT_AVX2 inline Soa8 toSoa8(Aos8 v) {
+  const __m256 m03 = _mm256_permute2f128_ps(v.a, v.b, 0x30);  // x0y0z0x1 | x4y4z4x5
+  const __m256 m14 = _mm256_permute2f128_ps(v.a, v.c, 0x21);  // y1z1x2y2 | y5z5x6y6
+  const __m256 m25 = _mm256_permute2f128_ps(v.b, v.c, 0x30);  // z2x3y3z3 | z6x7y7z7
+  const __m256 xy = _mm256_shuffle_ps(m14, m25, _MM_SHUFFLE(2, 1, 3, 2));
+  const __m256 yz = _mm256_shuffle_ps(m03, m14, _MM_SHUFFLE(1, 0, 2, 1));
+  return {_mm256_shuffle_ps(m03, xy, _MM_SHUFFLE(2, 0, 3, 0)),
+          _mm256_shuffle_ps(yz, xy, _MM_SHUFFLE(3, 1, 2, 0)),
+          _mm256_shuffle_ps(yz, m25, _MM_SHUFFLE(3, 0, 3, 1))};
+}
+
+BULGEKIT_AVX2 inline void storeAos8(Soa8 v, float* out) {
+  const __m256 rxy = _mm256_shuffle_ps(v.x, v.y, _MM_SHUFFLE(2, 0, 2, 0));
+  const __m256 ryz = _mm256_shuffle_ps(v.y, v.z, _MM_SHUFFLE(3, 1, 3, 1));
+  const __m256 rzx = _mm256_shuffle_ps(v.z, v.x, _MM_SHUFFLE(3, 1, 2, 0));
+  const __m256 r03 = _mm256_shuffle_ps(rxy, rzx, _MM_SHUFFLE(2, 0, 2, 0));
+  const __m256 r14 = _mm256_shuffle_ps(ryz, rxy, _MM_SHUFFLE(3, 1, 2, 0));
+  const __m256 r25 = _mm256_shuffle_ps(rzx, ryz, _MM_SHUFFLE(3, 1, 3, 1));
+  _mm256_storeu_ps(out, _mm256_permute2f128_ps(r03, r14, 0x20));
+  _mm256_storeu_ps(out + 8, _mm256_permute2f128_ps(r25, r03, 0x30));
+  _mm256_storeu_ps(out + 16, _mm256_permute2f128_ps(r14, r25, 0x31));
+}
+
+// Whether vertices [0, 8) of `joints` (4 per vertex) all have vertex 0's joints.
+BULGEKIT_AVX2 inline bool sameJoints8(const std::uint16_t* joints) {
+  std::uint64_t first;
+  std::memcpy(&first, joints, sizeof first);
+  const __m256i expected = _mm256_set1_epi64x(static_cast<long long>(first));
+  const __m256i a = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(joints));
+  const __m256i b = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(joints + 16));
+  const __m256i equal =
+      _mm256_and_si256(_mm256_cmpeq_epi64(a, expected), _mm256_cmpeq_epi64(b, expected));
+  return _mm256_movemask_epi8(equal) == -1;
+}
+
+// Slot s's weight of eight vertices (4 weights each) in register s.
+BULGEKIT_AVX2 inline void slotWeights8(const float* weights, __m256 slot[4]) {
+  auto pair = [weights](int low, int high) BULGEKIT_AVX2 {
+    return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(weights + 4 * low)),
+                                _mm_loadu_ps(weights + 4 * high), 1);
+  };
+  const __m256 w0 = pair(0, 4);
+  const __m256 w1 = pair(1, 5);
+  const __m256 w2 = pair(2, 6);
+  const __m256 w3 = pair(3, 7);
+  const __m256 t0 = _mm256_unpacklo_ps(w0, w1);  // v0s0 v1s0 v0s1 v1s1 | v4 v5 ...
+  const __m256 t1 = _mm256_unpackhi_ps(w0, w1);  // v0s2 v1s2 v0s3 v1s3 | ...
+  const __m256 t2 = _mm256_unpacklo_ps(w2, w3);
+  const __m256 t3 = _mm256_unpackhi_ps(w2, w3);
+  slot[0] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
+  slot[1] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
+  slot[2] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
+  slot[3] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
+}
+
+// The four matrices of a group's joints with every element broadcast over
+// the lanes: element (column c, row r) of slot s's matrix at [12 s + 3 c + r].
+// Broadcasts compete with the FMAs for the FP pipes (on Zen 3 they are the
+// limit); loads from this table go to the load ports instead, and a run of
+// groups on the same joints (a ring of a limb) builds it once.
+template <int kLanes>
+struct ExpandedMatrices {
+  alignas(64) float element[48][kLanes] = {};
+  std::uint64_t joints = 0;
+  bool valid = false;
+
+  // Whether the table already holds the matrices of a group whose first
+  // vertex has `group_joints` (4 slots). When not, it is keyed to them, and
+  // the caller fills it.
+  bool reuse(const std::uint16_t* group_joints) {
+    std::uint64_t key;
+    std::memcpy(&key, group_joints, sizeof key);
+    if (valid && joints == key) return true;
+    joints = key;
+    valid = true;
+    return false;
+  }
+};
+
+// Fills `table` for a group whose first vertex has `joints`, unless it holds
+// them already. Inlined into each kernel, whose target the lane loop is
+// vectorised for (a broadcast and a store per element).
+template <int kLanes>
+[[gnu::always_inline]] inline const ExpandedMatrices<kLanes>& expandMatrices(
+    ExpandedMatrices<kLanes>& table, const float* palette, const std::uint16_t* joints) {
+  if (table.reuse(joints)) return table;
+  for (int s = 0; s < 4; ++s) {
+    const float* m = palette + 16 * std::size_t{joints[s]};
+    for (int c = 0; c < 4; ++c) {
+      for (int r = 0; r < 3; ++r) {
+        float* lanes = table.element[12 * s + 3 * c + r];
+        for (int lane = 0; lane < kLanes; ++lane) lanes[lane] = m[4 * c + r];
+      }
+    }
+  }
+  return table;
+}
+
+// Σ_s w_s · (P_s · v), with P_s's translation when `kPoint`.
+template <bool kPoint>
+BULGEKIT_AVX2 inline Soa8 blendTransform8(const ExpandedMatrices<8>& matrices, const __m256 slot[4],
+                                          Soa8 v) {
+  Soa8 o{};
+  for (int s = 0; s < 4; ++s) {
+    const float(*m)[8] = matrices.element + 12 * s;
+    auto e = [m](int i) BULGEKIT_AVX2 { return _mm256_load_ps(m[i]); };
+    __m256 row[3];
+    for (int r = 0; r < 3; ++r) {
+      const __m256 zt =
+          kPoint ? _mm256_fmadd_ps(e(6 + r), v.z, e(9 + r)) : _mm256_mul_ps(e(6 + r), v.z);
+      row[r] = _mm256_fmadd_ps(e(r), v.x, _mm256_fmadd_ps(e(3 + r), v.y, zt));
+    }
+    if (s == 0) {
+      o = {_mm256_mul_ps(slot[0], row[0]), _mm256_mul_ps(slot[0], row[1]),
+           _mm256_mul_ps(slot[0], row[2])};
+    } else {
+      o = {_mm256_fmadd_ps(slot[s], row[0], o.x), _mm256_fmadd_ps(slot[s], row[1], o.y),
+           _mm256_fmadd_ps(slot[s], row[2], o.z)};
+    }
+  }
+  return o;
+}
+
+// Compact fields (β, γ per vertex) evaluated at the rest positions and added.
+BULGEKIT_AVX2 inline Soa8 addCompact8(Soa8 p, const Soa8& rest, const FieldRef& ref, __m256 amount,
+                                      const float* pairs) {
+  // β0γ0β1γ1 β2γ2β3γ3 | β4γ4β5γ5 β6γ6β7γ7, reordered into vertex order per lane.
+  const __m256 first =
+      _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(pairs)), _mm_loadu_ps(pairs + 8), 1);
+  const __m256 second = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(pairs + 4)),
+                                             _mm_loadu_ps(pairs + 12), 1);
+  const __m256 beta =
+      _mm256_mul_ps(amount, _mm256_shuffle_ps(first, second, _MM_SHUFFLE(2, 0, 2, 0)));
+  const __m256 gamma =
+      _mm256_mul_ps(amount, _mm256_shuffle_ps(first, second, _MM_SHUFFLE(3, 1, 3, 1)));
+  auto component = [&](__m256 target, __m256 r, int c) BULGEKIT_AVX2 {
+    const __m256 along = _mm256_fmadd_ps(gamma, _mm256_set1_ps(ref.axis[c]), target);
+    return _mm256_fmadd_ps(beta, _mm256_sub_ps(r, _mm256_set1_ps(ref.origin[c])), along);
+  };
+  return {component(p.x, rest.x, 0), component(p.y, rest.y, 1), component(p.z, rest.z, 2)};
+}
+
+template <bool kNormals>
+BULGEKIT_AVX2 inline void soaGroup8(const ExpandedMatrices<8>& matrices, const float* weights,
+                                    const float* positions, const float* normals,
+                                    const FieldRef* refs, std::uint32_t refs_count,
+                                    const float* amounts, std::size_t k, float* out, float* nout) {
+  __m256 slot[4];
+  slotWeights8(weights, slot);
+  // Full fields are added in the positions' own interleaved layout (three
+  // FMAs for eight vertices), before the one transpose; compact ones need the
+  // rest positions, lane-parallel.
+  const Aos8 rest = loadAos8(positions);
+  Aos8 sum = rest;
+  bool compact = false;
+  for (std::uint32_t r = 0; r < refs_count; ++r) {
+    if (refs[r].compact) {
+      compact = true;
+      continue;
+    }
+    sum = fmaddAos8(_mm256_broadcast_ss(amounts + refs[r].field),
+                    loadAos8(refs[r].positions + 3 * k), sum);
+  }
+  Soa8 p = toSoa8(sum);
+  if (compact) {
+    const Soa8 rest_soa = toSoa8(rest);
+    for (std::uint32_t r = 0; r < refs_count; ++r) {
+      if (!refs[r].compact) continue;
+      p = addCompact8(p, rest_soa, refs[r], _mm256_broadcast_ss(amounts + refs[r].field),
+                      refs[r].positions + 2 * k);
+    }
+  }
+  storeAos8(blendTransform8<true>(matrices, slot, p), out);
+
+  if constexpr (kNormals) {
+    Aos8 n = loadAos8(normals);
+    for (std::uint32_t r = 0; r < refs_count; ++r) {
+      n = fmaddAos8(_mm256_broadcast_ss(amounts + refs[r].field), loadAos8(refs[r].normals + 3 * k),
+                    n);
+    }
+    const Soa8 q = blendTransform8<false>(matrices, slot, toSoa8(n));
+    const __m256 length2 =
+        _mm256_fmadd_ps(q.x, q.x, _mm256_fmadd_ps(q.y, q.y, _mm256_mul_ps(q.z, q.z)));
+    const __m256 inverse = inverseSqrtAvx2(length2);
+    storeAos8(
+        {_mm256_mul_ps(q.x, inverse), _mm256_mul_ps(q.y, inverse), _mm256_mul_ps(q.z, inverse)},
+        nout);
+  }
+}
+
+// One vertex: the blended matrix in two 256-bit halves, then the transform.
+template <int kInfluences, bool kNormals>
+BULGEKIT_AVX2 inline void vertexAvx2(const float* palette, const std::uint16_t* joints,
+                                     const float* weights, const float* positions,
+                                     const float* normals, const FieldRef* refs,
+                                     std::uint32_t refs_count, const float* amounts, std::size_t k,
+                                     bool last_vertex, float* out, float* nout) {
+  __m128 v = _mm_loadu_ps(positions);
+  __m128 n = kNormals ? _mm_loadu_ps(normals) : _mm_setzero_ps();
+  const __m128 rest = v;
+  for (std::uint32_t r = 0; r < refs_count; ++r) {
+    const FieldRef& ref = refs[r];
+    const __m128 a = _mm_broadcast_ss(amounts + ref.field);
+    const __m128 delta = ref.compact ? compactDeltaAvx2(ref, rest, ref.positions + 2 * k)
+                                     : _mm_loadu_ps(ref.positions + 3 * k);
+    v = _mm_fmadd_ps(a, delta, v);
+    if constexpr (kNormals) n = _mm_fmadd_ps(a, _mm_loadu_ps(ref.normals + 3 * k), n);
+  }
+  __m256 low;
+  __m256 high;
+  blendAvx2<kInfluences>(palette, joints, weights, low, high);
+  store3Avx2(out, transformAvx2(low, high, v, _mm256_set1_ps(1.0f)), last_vertex);
+  if constexpr (kNormals) {
+    store3Avx2(nout, normaliseAvx2(transformAvx2(low, high, n, _mm256_setzero_ps())), last_vertex);
+  }
+}
+
+template <int kInfluences, bool kNormals>
+BULGEKIT_AVX2 void avx2Pieces(const FrameLayout& layout, const float* palette, const float* amounts,
+                              std::size_t first, std::size_t last, float* positions_out,
+                              float* normals_out) {
+  ExpandedMatrices<8> matrices;
+  for (std::size_t p = first; p < last; ++p) {
+    const PieceArrays a = pieceArrays<kInfluences, kNormals>(layout, p, positions_out, normals_out);
+    // Groups of eight from the piece's start; a group whose vertices do not
+    // share their joints (and the piece's last few) go one vertex at a time.
+    for (std::size_t k = 0; k < a.count;) {
+      const std::size_t group_end = std::min(a.count, k + 8);
+      if (kInfluences == 4 && group_end == k + 8 && sameJoints8(a.joints + k * kInfluences)) {
+        soaGroup8<kNormals>(expandMatrices(matrices, palette, a.joints + k * kInfluences),
+                            a.weights + k * kInfluences, a.positions + 3 * k, a.normals + 3 * k,
+                            a.refs, a.refs_count, amounts, k, a.out + 3 * k,
+                            kNormals ? a.nout + 3 * k : nullptr);
+        k = group_end;
+        continue;
+      }
+      for (; k < group_end; ++k) {
+        vertexAvx2<kInfluences, kNormals>(
+            palette, a.joints + k * kInfluences, a.weights + k * kInfluences, a.positions + 3 * k,
+            a.normals + 3 * k, a.refs, a.refs_count, amounts, k, k + 1 == a.count, a.out + 3 * k,
+            kNormals ? a.nout + 3 * k : nullptr);
+      }
+    }
+  }
+}
+
+template <int kInfluences, bool kNormals>
+struct Avx2Family {
+  static constexpr PiecesFn fn = avx2Pieces<kInfluences, kNormals>;
+};
+
+}  // namespace
+
+PiecesFn avx2Kernel(int influences, bool normals) {
+  return choose<Avx2Family>(influences, normals);
+}
+
+}  // namespace bulgekit::detail
+
+#endif  // BULGEKIT_X86

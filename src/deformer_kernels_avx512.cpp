@@ -1,0 +1,439 @@
+// The AVX-512 kernel (deformer_kernels.h): sixteen vertices at a time where
+// they share their joints, four at a time elsewhere.
+#include <immintrin.h>
+
+#include <cstdint>
+#include <cstring>
+
+#include "deformer_kernels.h"
+
+#ifdef BULGEKIT_X86
+
+namespace bulgekit::detail {
+namespace {
+
+// ---------------------------------------------------------------------------
+// AVX-512: four vertices at a time. A matrix is one register; the four
+// products M_i · (v_i spread over the columns) are summed column-wise with a
+// transpose of 128-bit lanes, and the four results (x y z 0 each) are packed
+// into 12 floats for one masked store.
+
+template <int kInfluences>
+BULGEKIT_AVX512 inline __m512 blendAvx512(const float* palette, const std::uint16_t* joints,
+                                          const float* weights) {
+  __m512 m = _mm512_mul_ps(_mm512_load_ps(palette + 16 * std::size_t{joints[0]}),
+                           _mm512_set1_ps(weights[0]));
+  for (int s = 1; s < kInfluences; ++s) {
+    m = _mm512_fmadd_ps(_mm512_load_ps(palette + 16 * std::size_t{joints[s]}),
+                        _mm512_set1_ps(weights[s]), m);
+  }
+  return m;
+}
+
+// 1 / sqrt(x) where x > 0, else 0: the 14-bit estimate and one Newton step
+// (about 1e-8 relative), far cheaper than a square root and a division.
+BULGEKIT_AVX512 inline __m512 inverseSqrtAvx512(__m512 x) {
+  const __mmask16 positive = _mm512_cmp_ps_mask(x, _mm512_setzero_ps(), _CMP_GT_OQ);
+  const __m512 y = _mm512_maskz_rsqrt14_ps(positive, x);
+  // y · (1.5 − 0.5 · x · y²)
+  const __m512 half_xy = _mm512_mul_ps(_mm512_mul_ps(_mm512_set1_ps(0.5f), x), y);
+  return _mm512_mul_ps(y, _mm512_fnmadd_ps(half_xy, y, _mm512_set1_ps(1.5f)));
+}
+
+// Several unmasked AVX-512 intrinsics trip GCC 12's -Wuninitialized inside
+// target("avx512f") functions (their "undefined" source register); the
+// zero-masked forms with a full mask are the same instructions.
+constexpr __mmask16 kAll = 0xFFFF;
+
+template <int kImmediate>
+BULGEKIT_AVX512 inline __m512 shuffleLanes(__m512 a, __m512 b) {
+  return _mm512_maskz_shuffle_f32x4(kAll, a, b, kImmediate);
+}
+
+template <int kImmediate>
+BULGEKIT_AVX512 inline __m512 permuteInLanes(__m512 a) {
+  return _mm512_maskz_permute_ps(kAll, a, kImmediate);
+}
+
+BULGEKIT_AVX512 inline __m512 permute(__m512i index, __m512 a) {
+  return _mm512_maskz_permutexvar_ps(kAll, index, a);
+}
+
+// Lane i of the result (128 bits) is the sum of the four lanes of r_i.
+BULGEKIT_AVX512 inline __m512 sumLanes4(__m512 r0, __m512 r1, __m512 r2, __m512 r3) {
+  const __m512 t01 = _mm512_add_ps(shuffleLanes<_MM_SHUFFLE(2, 0, 2, 0)>(r0, r1),
+                                   shuffleLanes<_MM_SHUFFLE(3, 1, 3, 1)>(r0, r1));
+  const __m512 t23 = _mm512_add_ps(shuffleLanes<_MM_SHUFFLE(2, 0, 2, 0)>(r2, r3),
+                                   shuffleLanes<_MM_SHUFFLE(3, 1, 3, 1)>(r2, r3));
+  return _mm512_add_ps(shuffleLanes<_MM_SHUFFLE(2, 0, 2, 0)>(t01, t23),
+                       shuffleLanes<_MM_SHUFFLE(3, 1, 3, 1)>(t01, t23));
+}
+
+BULGEKIT_AVX512 inline __m512 normaliseAvx512(__m512 v) {
+  const __m512 sq = _mm512_mul_ps(v, v);
+  const __m512 pairs = _mm512_add_ps(sq, permuteInLanes<_MM_SHUFFLE(2, 3, 0, 1)>(sq));
+  const __m512 length2 = _mm512_add_ps(pairs, permuteInLanes<_MM_SHUFFLE(1, 0, 3, 2)>(pairs));
+  return _mm512_mul_ps(v, inverseSqrtAvx512(length2));
+}
+
+struct Avx512Constants {
+  // Vertex i's x y z over the four column lanes, and lane 12 (the fourth
+  // coordinate: 1 for a point, 0 for a normal) in the last.
+  __m512i spread[4];
+  __m512i pack;  // x y z of four vertices (x y z 0 each) into 12 consecutive floats
+  // For compact fields: x y z repeated four times, and β (γ) of four (β, γ)
+  // pairs, each repeated over its vertex's three lanes.
+  __m512i repeat3;
+  __m512i betas;
+  __m512i gammas;
+};
+
+BULGEKIT_AVX512 inline Avx512Constants avx512Constants() {
+  Avx512Constants c;
+  for (int i = 0; i < 4; ++i) {
+    const int b = 3 * i;
+    c.spread[i] = _mm512_setr_epi32(b, b, b, b, b + 1, b + 1, b + 1, b + 1, b + 2, b + 2, b + 2,
+                                    b + 2, 12, 12, 12, 12);
+  }
+  c.pack = _mm512_setr_epi32(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, 0, 0, 0, 0);
+  c.repeat3 = _mm512_setr_epi32(0, 1, 2, 0, 1, 2, 0, 1, 2, 0, 1, 2, 0, 0, 0, 0);
+  c.betas = _mm512_setr_epi32(0, 0, 0, 2, 2, 2, 4, 4, 4, 6, 6, 6, 0, 0, 0, 0);
+  c.gammas = _mm512_setr_epi32(1, 1, 1, 3, 3, 3, 5, 5, 5, 7, 7, 7, 1, 1, 1, 1);
+  return c;
+}
+
+// Four vertices (fewer at a piece's end: `mask` covers 3 floats per vertex,
+// and the joints and weights beyond them are padding with weight 0).
+// compactDelta for up to four vertices given as 12 packed floats (x y z ...),
+// the result packed the same way. `pairs` masks the (β, γ) floats present.
+BULGEKIT_AVX512 inline __m512 compactDeltaAvx512(const Avx512Constants& c, const FieldRef& ref,
+                                                 __m512 rest, const float* beta_gamma,
+                                                 __mmask16 pairs) {
+  const __m512 origin = permute(c.repeat3, _mm512_maskz_loadu_ps(0x7, ref.origin));
+  const __m512 axis = permute(c.repeat3, _mm512_maskz_loadu_ps(0x7, ref.axis));
+  const __m512 bg = _mm512_maskz_loadu_ps(pairs, beta_gamma);
+  return _mm512_fmadd_ps(permute(c.betas, bg), _mm512_sub_ps(rest, origin),
+                         _mm512_mul_ps(permute(c.gammas, bg), axis));
+}
+
+template <int kInfluences, bool kNormals>
+BULGEKIT_AVX512 inline void groupAvx512(const Avx512Constants& c, const float* palette,
+                                        const std::uint16_t* joints, const float* weights,
+                                        const float* positions, const float* normals,
+                                        const FieldRef* refs, std::uint32_t refs_count,
+                                        const float* amounts, std::size_t k, std::size_t count,
+                                        float* out, float* nout) {
+  const auto mask = static_cast<__mmask16>((1u << (3 * count)) - 1);
+  const auto pairs = static_cast<__mmask16>((1u << (2 * count)) - 1);
+  __m512 v = _mm512_maskz_loadu_ps(mask, positions);
+  __m512 n = kNormals ? _mm512_maskz_loadu_ps(mask, normals) : _mm512_setzero_ps();
+  const __m512 rest = v;
+  for (std::uint32_t r = 0; r < refs_count; ++r) {
+    const FieldRef& ref = refs[r];
+    const __m512 a = _mm512_set1_ps(amounts[ref.field]);
+    const __m512 delta = ref.compact
+                             ? compactDeltaAvx512(c, ref, rest, ref.positions + 2 * k, pairs)
+                             : _mm512_maskz_loadu_ps(mask, ref.positions + 3 * k);
+    v = _mm512_fmadd_ps(a, delta, v);
+    if constexpr (kNormals) {
+      n = _mm512_fmadd_ps(a, _mm512_maskz_loadu_ps(mask, ref.normals + 3 * k), n);
+    }
+  }
+  const __m512 m0 = blendAvx512<kInfluences>(palette, joints, weights);
+  const __m512 m1 = blendAvx512<kInfluences>(palette, joints + kInfluences, weights + kInfluences);
+  const __m512 m2 =
+      blendAvx512<kInfluences>(palette, joints + 2 * kInfluences, weights + 2 * kInfluences);
+  const __m512 m3 =
+      blendAvx512<kInfluences>(palette, joints + 3 * kInfluences, weights + 3 * kInfluences);
+  // Lanes 12..15 are zero (masked loads): a point's fourth coordinate is 1.
+  const __m512 point = _mm512_mask_mov_ps(v, static_cast<__mmask16>(0xF000), _mm512_set1_ps(1.0f));
+  const __m512 result = sumLanes4(_mm512_mul_ps(m0, permute(c.spread[0], point)),
+                                  _mm512_mul_ps(m1, permute(c.spread[1], point)),
+                                  _mm512_mul_ps(m2, permute(c.spread[2], point)),
+                                  _mm512_mul_ps(m3, permute(c.spread[3], point)));
+  _mm512_mask_storeu_ps(out, mask, permute(c.pack, result));
+  if constexpr (kNormals) {
+    const __m512 normal = sumLanes4(
+        _mm512_mul_ps(m0, permute(c.spread[0], n)), _mm512_mul_ps(m1, permute(c.spread[1], n)),
+        _mm512_mul_ps(m2, permute(c.spread[2], n)), _mm512_mul_ps(m3, permute(c.spread[3], n)));
+    _mm512_mask_storeu_ps(nout, mask, permute(c.pack, normaliseAvx512(normal)));
+  }
+}
+
+// ---------------------------------------------------------------------------
+// AVX-512, sixteen vertices that weigh on the same four joints (slot by slot;
+// binding puts every vertex's slots in a canonical order so that vertices with
+// the same joints match). Then each matrix element is one broadcast for all
+// sixteen, and the vertices are processed as structure-of-arrays: x, y, z and
+// each weight one register of sixteen lanes. The transform-then-blend
+//   out = Σ_s w_s · (P_s · v)
+// is 12 FMAs per slot for sixteen vertices, against 4 per slot per vertex
+// (plus lane shuffles) above.
+
+struct SoaConstants {
+  __m512i gather_ab[3];   // component c of vertices 0..10 from the first 32 floats
+  __m512i gather_c[3];    // ... completed from the last 16
+  __m512i scatter_xy[3];  // output block b: x and y lanes
+  __m512i scatter_z[3];   // ... completed with z
+  __m512i slots_01;       // weights: slots 0 and 1 of eight vertices
+  __m512i slots_23;       // slots 2 and 3
+  __m512i low_halves;     // lanes 0..7 of two registers
+  __m512i high_halves;    // lanes 8..15 of two registers
+  __m512i evens;          // β of sixteen (β, γ) pairs
+  __m512i odds;           // γ
+};
+
+BULGEKIT_AVX512 inline SoaConstants soaConstants() {
+  SoaConstants c;
+  alignas(64) std::int32_t index[16];
+  for (int component = 0; component < 3; ++component) {
+    for (int k = 0; k < 16; ++k) {
+      const int at = 3 * k + component;
+      index[k] = at < 32 ? at : 0;
+    }
+    c.gather_ab[component] = _mm512_load_si512(index);
+    for (int k = 0; k < 16; ++k) {
+      const int at = 3 * k + component;
+      index[k] = at < 32 ? k : 16 + (at - 32);
+    }
+    c.gather_c[component] = _mm512_load_si512(index);
+  }
+  for (int block = 0; block < 3; ++block) {
+    for (int lane = 0; lane < 16; ++lane) {
+      const int at = 16 * block + lane;
+      const int k = at / 3;
+      const int component = at % 3;
+      index[lane] = component == 0 ? k : component == 1 ? 16 + k : 0;
+    }
+    c.scatter_xy[block] = _mm512_load_si512(index);
+    for (int lane = 0; lane < 16; ++lane) {
+      const int at = 16 * block + lane;
+      index[lane] = at % 3 == 2 ? 16 + at / 3 : lane;
+    }
+    c.scatter_z[block] = _mm512_load_si512(index);
+  }
+  for (int first_slot : {0, 2}) {
+    for (int lane = 0; lane < 16; ++lane) {
+      const int slot = first_slot + lane / 8;
+      const int v = lane % 8;  // vertex within the pair of registers
+      index[lane] = (v < 4 ? 0 : 16) + 4 * (v % 4) + slot;
+    }
+    (first_slot == 0 ? c.slots_01 : c.slots_23) = _mm512_load_si512(index);
+  }
+  for (int lane = 0; lane < 16; ++lane) index[lane] = lane < 8 ? lane : 16 + lane - 8;
+  c.low_halves = _mm512_load_si512(index);
+  for (int lane = 0; lane < 16; ++lane) index[lane] = lane < 8 ? 8 + lane : 24 + lane - 8;
+  c.high_halves = _mm512_load_si512(index);
+  for (int lane = 0; lane < 16; ++lane) index[lane] = 2 * lane;
+  c.evens = _mm512_load_si512(index);
+  for (int lane = 0; lane < 16; ++lane) index[lane] = 2 * lane + 1;
+  c.odds = _mm512_load_si512(index);
+  return c;
+}
+
+// Whether vertices [0, 16) of `joints` (4 per vertex) all have vertex 0's joints.
+BULGEKIT_AVX512 inline bool sameJoints16(const std::uint16_t* joints) {
+  std::uint64_t first;
+  std::memcpy(&first, joints, sizeof first);
+  const __m512i expected = _mm512_set1_epi64(static_cast<long long>(first));
+  const __mmask8 a = _mm512_cmpeq_epi64_mask(_mm512_loadu_si512(joints), expected);
+  const __mmask8 b = _mm512_cmpeq_epi64_mask(_mm512_loadu_si512(joints + 32), expected);
+  return (a & b) == 0xFF;
+}
+
+struct Soa3 {
+  __m512 x, y, z;
+};
+
+BULGEKIT_AVX512 inline Soa3 toSoa(const SoaConstants& c, __m512 a, __m512 b, __m512 d) {
+  Soa3 r;
+  r.x = _mm512_permutex2var_ps(_mm512_permutex2var_ps(a, c.gather_ab[0], b), c.gather_c[0], d);
+  r.y = _mm512_permutex2var_ps(_mm512_permutex2var_ps(a, c.gather_ab[1], b), c.gather_c[1], d);
+  r.z = _mm512_permutex2var_ps(_mm512_permutex2var_ps(a, c.gather_ab[2], b), c.gather_c[2], d);
+  return r;
+}
+
+BULGEKIT_AVX512 inline void storeAos(const SoaConstants& c, const Soa3& v, float* out) {
+  for (int block = 0; block < 3; ++block) {
+    const __m512 xy = _mm512_permutex2var_ps(v.x, c.scatter_xy[block], v.y);
+    _mm512_storeu_ps(out + 16 * block, _mm512_permutex2var_ps(xy, c.scatter_z[block], v.z));
+  }
+}
+
+// Loads 16 vertices' normals (AoS) plus Σ A · normal field, as structure of arrays.
+BULGEKIT_AVX512 inline Soa3 loadNormalsSoa(const SoaConstants& c, const float* at,
+                                           const FieldRef* refs, std::uint32_t refs_count,
+                                           const float* amounts, std::size_t k) {
+  __m512 a = _mm512_loadu_ps(at);
+  __m512 b = _mm512_loadu_ps(at + 16);
+  __m512 d = _mm512_loadu_ps(at + 32);
+  for (std::uint32_t r = 0; r < refs_count; ++r) {
+    const __m512 amount = _mm512_set1_ps(amounts[refs[r].field]);
+    const float* field = refs[r].normals + 3 * k;
+    a = _mm512_fmadd_ps(amount, _mm512_loadu_ps(field), a);
+    b = _mm512_fmadd_ps(amount, _mm512_loadu_ps(field + 16), b);
+    d = _mm512_fmadd_ps(amount, _mm512_loadu_ps(field + 32), d);
+  }
+  return toSoa(c, a, b, d);
+}
+
+// Loads 16 vertices' positions plus Σ A · field, as structure of arrays. A
+// compact field is evaluated at the rest positions, lane-parallel.
+BULGEKIT_AVX512 inline Soa3 loadPositionsSoa(const SoaConstants& c, const float* at,
+                                             const FieldRef* refs, std::uint32_t refs_count,
+                                             const float* amounts, std::size_t k) {
+  const Soa3 rest =
+      toSoa(c, _mm512_loadu_ps(at), _mm512_loadu_ps(at + 16), _mm512_loadu_ps(at + 32));
+  Soa3 p = rest;
+  for (std::uint32_t r = 0; r < refs_count; ++r) {
+    const FieldRef& ref = refs[r];
+    const __m512 amount = _mm512_set1_ps(amounts[ref.field]);
+    Soa3 delta;
+    if (ref.compact) {
+      const float* pairs = ref.positions + 2 * k;
+      const __m512 first = _mm512_loadu_ps(pairs);
+      const __m512 second = _mm512_loadu_ps(pairs + 16);
+      const __m512 beta = _mm512_permutex2var_ps(first, c.evens, second);
+      const __m512 gamma = _mm512_permutex2var_ps(first, c.odds, second);
+      delta = {_mm512_fmadd_ps(beta, _mm512_sub_ps(rest.x, _mm512_set1_ps(ref.origin[0])),
+                               _mm512_mul_ps(gamma, _mm512_set1_ps(ref.axis[0]))),
+               _mm512_fmadd_ps(beta, _mm512_sub_ps(rest.y, _mm512_set1_ps(ref.origin[1])),
+                               _mm512_mul_ps(gamma, _mm512_set1_ps(ref.axis[1]))),
+               _mm512_fmadd_ps(beta, _mm512_sub_ps(rest.z, _mm512_set1_ps(ref.origin[2])),
+                               _mm512_mul_ps(gamma, _mm512_set1_ps(ref.axis[2])))};
+    } else {
+      const float* field = ref.positions + 3 * k;
+      delta = toSoa(c, _mm512_loadu_ps(field), _mm512_loadu_ps(field + 16),
+                    _mm512_loadu_ps(field + 32));
+    }
+    p = {_mm512_fmadd_ps(amount, delta.x, p.x), _mm512_fmadd_ps(amount, delta.y, p.y),
+         _mm512_fmadd_ps(amount, delta.z, p.z)};
+  }
+  return p;
+}
+
+template <bool kNormals>
+BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palette,
+                                       const std::uint16_t* joints, const float* weights,
+                                       const float* positions, const float* normals,
+                                       const FieldRef* refs, std::uint32_t refs_count,
+                                       const float* amounts, std::size_t k, float* out,
+                                       float* nout) {
+  // Slot s of the sixteen vertices, one register per slot.
+  const __m512 w0 = _mm512_loadu_ps(weights);
+  const __m512 w1 = _mm512_loadu_ps(weights + 16);
+  const __m512 w2 = _mm512_loadu_ps(weights + 32);
+  const __m512 w3 = _mm512_loadu_ps(weights + 48);
+  const __m512 u = _mm512_permutex2var_ps(w0, c.slots_01, w1);
+  const __m512 v = _mm512_permutex2var_ps(w0, c.slots_23, w1);
+  const __m512 u2 = _mm512_permutex2var_ps(w2, c.slots_01, w3);
+  const __m512 v2 = _mm512_permutex2var_ps(w2, c.slots_23, w3);
+  const __m512 slot[4] = {
+      _mm512_permutex2var_ps(u, c.low_halves, u2), _mm512_permutex2var_ps(u, c.high_halves, u2),
+      _mm512_permutex2var_ps(v, c.low_halves, v2), _mm512_permutex2var_ps(v, c.high_halves, v2)};
+
+  const Soa3 p = loadPositionsSoa(c, positions, refs, refs_count, amounts, k);
+  Soa3 o{};
+  for (int s = 0; s < 4; ++s) {
+    const float* m = palette + 16 * std::size_t{joints[s]};
+    auto e = [m](int i) BULGEKIT_AVX512 { return _mm512_set1_ps(m[4 * (i / 3) + i % 3]); };
+    // Row r of P_s · (x, y, z, 1), then weighted into the sum.
+    __m512 row[3];
+    for (int r = 0; r < 3; ++r) {
+      row[r] = _mm512_fmadd_ps(
+          e(r), p.x, _mm512_fmadd_ps(e(3 + r), p.y, _mm512_fmadd_ps(e(6 + r), p.z, e(9 + r))));
+    }
+    if (s == 0) {
+      o = {_mm512_mul_ps(slot[0], row[0]), _mm512_mul_ps(slot[0], row[1]),
+           _mm512_mul_ps(slot[0], row[2])};
+    } else {
+      o = {_mm512_fmadd_ps(slot[s], row[0], o.x), _mm512_fmadd_ps(slot[s], row[1], o.y),
+           _mm512_fmadd_ps(slot[s], row[2], o.z)};
+    }
+  }
+  storeAos(c, o, out);
+
+  if constexpr (kNormals) {
+    const Soa3 n = loadNormalsSoa(c, normals, refs, refs_count, amounts, k);
+    Soa3 q{};
+    for (int s = 0; s < 4; ++s) {
+      const float* m = palette + 16 * std::size_t{joints[s]};
+      auto e = [m](int i) BULGEKIT_AVX512 { return _mm512_set1_ps(m[4 * (i / 3) + i % 3]); };
+      __m512 row[3];
+      for (int r = 0; r < 3; ++r) {
+        row[r] = _mm512_fmadd_ps(e(r), n.x,
+                                 _mm512_fmadd_ps(e(3 + r), n.y, _mm512_mul_ps(e(6 + r), n.z)));
+      }
+      if (s == 0) {
+        q = {_mm512_mul_ps(slot[0], row[0]), _mm512_mul_ps(slot[0], row[1]),
+             _mm512_mul_ps(slot[0], row[2])};
+      } else {
+        q = {_mm512_fmadd_ps(slot[s], row[0], q.x), _mm512_fmadd_ps(slot[s], row[1], q.y),
+             _mm512_fmadd_ps(slot[s], row[2], q.z)};
+      }
+    }
+    const __m512 length2 =
+        _mm512_fmadd_ps(q.x, q.x, _mm512_fmadd_ps(q.y, q.y, _mm512_mul_ps(q.z, q.z)));
+    const __m512 inverse = inverseSqrtAvx512(length2);
+    storeAos(
+        c, {_mm512_mul_ps(q.x, inverse), _mm512_mul_ps(q.y, inverse), _mm512_mul_ps(q.z, inverse)},
+        nout);
+  }
+}
+
+template <int kInfluences, bool kNormals>
+BULGEKIT_AVX512 void avx512Pieces(const FrameLayout& layout, const float* palette,
+                                  const float* amounts, std::size_t first, std::size_t last,
+                                  float* positions_out, float* normals_out) {
+  const Avx512Constants c = avx512Constants();
+  const SoaConstants soa = soaConstants();
+  for (std::size_t p = first; p < last; ++p) {
+    const PieceArrays a = pieceArrays<kInfluences, kNormals>(layout, p, positions_out, normals_out);
+    auto group4 = [&](std::size_t k) BULGEKIT_AVX512 {
+      groupAvx512<kInfluences, kNormals>(c, palette, a.joints + k * kInfluences,
+                                         a.weights + k * kInfluences, a.positions + 3 * k,
+                                         a.normals + 3 * k, a.refs, a.refs_count, amounts, k, 4,
+                                         a.out + 3 * k, kNormals ? a.nout + 3 * k : nullptr);
+    };
+    std::size_t k = 0;
+    while (k + 16 <= a.count) {
+      if (kInfluences == 4 && sameJoints16(a.joints + k * kInfluences)) {
+        soaGroup16<kNormals>(soa, palette, a.joints + k * kInfluences, a.weights + k * kInfluences,
+                             a.positions + 3 * k, a.normals + 3 * k, a.refs, a.refs_count, amounts,
+                             k, a.out + 3 * k, kNormals ? a.nout + 3 * k : nullptr);
+      } else {
+        for (std::size_t g = 0; g < 16; g += 4) group4(k + g);
+      }
+      k += 16;
+    }
+    for (; k + 4 <= a.count; k += 4) group4(k);
+    if (k < a.count) {
+      // The last one to three vertices: pad their influences with weight 0 on
+      // joint 0 rather than read past the arrays.
+      const std::size_t rest = a.count - k;
+      std::uint16_t tail_joints[4 * kInfluences] = {};
+      float tail_weights[4 * kInfluences] = {};
+      std::memcpy(tail_joints, a.joints + k * kInfluences,
+                  rest * kInfluences * sizeof(std::uint16_t));
+      std::memcpy(tail_weights, a.weights + k * kInfluences, rest * kInfluences * sizeof(float));
+      groupAvx512<kInfluences, kNormals>(c, palette, tail_joints, tail_weights, a.positions + 3 * k,
+                                         a.normals + 3 * k, a.refs, a.refs_count, amounts, k, rest,
+                                         a.out + 3 * k, kNormals ? a.nout + 3 * k : nullptr);
+    }
+  }
+}
+
+template <int kInfluences, bool kNormals>
+struct Avx512Family {
+  static constexpr PiecesFn fn = avx512Pieces<kInfluences, kNormals>;
+};
+
+}  // namespace
+
+PiecesFn avx512Kernel(int influences, bool normals) {
+  return choose<Avx512Family>(influences, normals);
+}
+
+}  // namespace bulgekit::detail
+
+#endif  // BULGEKIT_X86
