@@ -70,11 +70,6 @@ void scalarPieces(const FrameLayout& layout, const float* palette, const float* 
   }
 }
 
-template <int kInfluences, bool kNormals>
-struct ScalarFamily {
-  static constexpr PiecesFn fn = scalarPieces<kInfluences, kNormals>;
-};
-
 }  // namespace
 }  // namespace bulgekit::detail
 
@@ -116,7 +111,8 @@ namespace bulgekit::detail {
 void runKernel(Kernel kernel, const FrameLayout& layout, const float* palette, const float* amounts,
                std::size_t first, std::size_t last, float* positions_out, float* normals_out) {
   const bool normals = normals_out != nullptr;
-  PiecesFn fn = choose<ScalarFamily>(layout.influences, normals);
+  PiecesFn fn = choose<scalarPieces<4, false>, scalarPieces<4, true>, scalarPieces<8, false>,
+                       scalarPieces<8, true>>(layout.influences, normals);
 #ifdef BULGEKIT_X86
   if (kernel == Kernel::kAvx512) fn = avx512Kernel(layout.influences, normals);
   if (kernel == Kernel::kAvx2) fn = avx2Kernel(layout.influences, normals);

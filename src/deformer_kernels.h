@@ -29,12 +29,12 @@ namespace bulgekit::detail {
 using PiecesFn = void (*)(const FrameLayout&, const float*, const float*, std::size_t, std::size_t,
                           float*, float*);
 
-// The instance of a kernel family (Family<kInfluences, kNormals>::fn) for a
-// mesh's influences (4 or 8) and whether normals are wanted.
-template <template <int, bool> class Family>
+// The instance of a kernel for a mesh's influences (4 or 8) and whether
+// normals are wanted, from its four instances.
+template <PiecesFn k4, PiecesFn k4Normals, PiecesFn k8, PiecesFn k8Normals>
 PiecesFn choose(int influences, bool normals) {
-  if (influences == 8) return normals ? Family<8, true>::fn : Family<8, false>::fn;
-  return normals ? Family<4, true>::fn : Family<4, false>::fn;
+  if (influences == 8) return normals ? k8Normals : k8;
+  return normals ? k4Normals : k4;
 }
 
 // Where one piece's arrays start: its fields, its vertices' rest positions,

@@ -353,15 +353,11 @@ BULGEKIT_AVX2 void avx2Pieces(const FrameLayout& layout, const float* palette, c
   }
 }
 
-template <int kInfluences, bool kNormals>
-struct Avx2Family {
-  static constexpr PiecesFn fn = avx2Pieces<kInfluences, kNormals>;
-};
-
 }  // namespace
 
 PiecesFn avx2Kernel(int influences, bool normals) {
-  return choose<Avx2Family>(influences, normals);
+  return choose<avx2Pieces<4, false>, avx2Pieces<4, true>, avx2Pieces<8, false>,
+                avx2Pieces<8, true>>(influences, normals);
 }
 
 }  // namespace bulgekit::detail

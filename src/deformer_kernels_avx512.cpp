@@ -312,6 +312,33 @@ BULGEKIT_AVX512 inline Soa3 loadPositionsSoa(const SoaConstants& c, const float*
   return p;
 }
 
+// Σ_s w_s · (P_s · v) for sixteen vertices on the same four joints, with
+// P_s's translation when `kPoint`.
+template <bool kPoint>
+BULGEKIT_AVX512 inline Soa3 blendTransform16(const float* palette, const std::uint16_t* joints,
+                                             const __m512 slot[4], const Soa3& v) {
+  Soa3 o{};
+  for (int s = 0; s < 4; ++s) {
+    const float* m = palette + 16 * std::size_t{joints[s]};
+    auto e = [m](int i) BULGEKIT_AVX512 { return _mm512_set1_ps(m[4 * (i / 3) + i % 3]); };
+    // Row r of P_s · (x, y, z, 1 or 0), then weighted into the sum.
+    __m512 row[3];
+    for (int r = 0; r < 3; ++r) {
+      const __m512 zt =
+          kPoint ? _mm512_fmadd_ps(e(6 + r), v.z, e(9 + r)) : _mm512_mul_ps(e(6 + r), v.z);
+      row[r] = _mm512_fmadd_ps(e(r), v.x, _mm512_fmadd_ps(e(3 + r), v.y, zt));
+    }
+    if (s == 0) {
+      o = {_mm512_mul_ps(slot[0], row[0]), _mm512_mul_ps(slot[0], row[1]),
+           _mm512_mul_ps(slot[0], row[2])};
+    } else {
+      o = {_mm512_fmadd_ps(slot[s], row[0], o.x), _mm512_fmadd_ps(slot[s], row[1], o.y),
+           _mm512_fmadd_ps(slot[s], row[2], o.z)};
+    }
+  }
+  return o;
+}
+
 template <bool kNormals>
 BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palette,
                                        const std::uint16_t* joints, const float* weights,
@@ -332,46 +359,14 @@ BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palet
       _mm512_permutex2var_ps(u, c.low_halves, u2), _mm512_permutex2var_ps(u, c.high_halves, u2),
       _mm512_permutex2var_ps(v, c.low_halves, v2), _mm512_permutex2var_ps(v, c.high_halves, v2)};
 
-  const Soa3 p = loadPositionsSoa(c, positions, refs, refs_count, amounts, k);
-  Soa3 o{};
-  for (int s = 0; s < 4; ++s) {
-    const float* m = palette + 16 * std::size_t{joints[s]};
-    auto e = [m](int i) BULGEKIT_AVX512 { return _mm512_set1_ps(m[4 * (i / 3) + i % 3]); };
-    // Row r of P_s · (x, y, z, 1), then weighted into the sum.
-    __m512 row[3];
-    for (int r = 0; r < 3; ++r) {
-      row[r] = _mm512_fmadd_ps(
-          e(r), p.x, _mm512_fmadd_ps(e(3 + r), p.y, _mm512_fmadd_ps(e(6 + r), p.z, e(9 + r))));
-    }
-    if (s == 0) {
-      o = {_mm512_mul_ps(slot[0], row[0]), _mm512_mul_ps(slot[0], row[1]),
-           _mm512_mul_ps(slot[0], row[2])};
-    } else {
-      o = {_mm512_fmadd_ps(slot[s], row[0], o.x), _mm512_fmadd_ps(slot[s], row[1], o.y),
-           _mm512_fmadd_ps(slot[s], row[2], o.z)};
-    }
-  }
-  storeAos(c, o, out);
+  storeAos(c,
+           blendTransform16<true>(palette, joints, slot,
+                                  loadPositionsSoa(c, positions, refs, refs_count, amounts, k)),
+           out);
 
   if constexpr (kNormals) {
-    const Soa3 n = loadNormalsSoa(c, normals, refs, refs_count, amounts, k);
-    Soa3 q{};
-    for (int s = 0; s < 4; ++s) {
-      const float* m = palette + 16 * std::size_t{joints[s]};
-      auto e = [m](int i) BULGEKIT_AVX512 { return _mm512_set1_ps(m[4 * (i / 3) + i % 3]); };
-      __m512 row[3];
-      for (int r = 0; r < 3; ++r) {
-        row[r] = _mm512_fmadd_ps(e(r), n.x,
-                                 _mm512_fmadd_ps(e(3 + r), n.y, _mm512_mul_ps(e(6 + r), n.z)));
-      }
-      if (s == 0) {
-        q = {_mm512_mul_ps(slot[0], row[0]), _mm512_mul_ps(slot[0], row[1]),
-             _mm512_mul_ps(slot[0], row[2])};
-      } else {
-        q = {_mm512_fmadd_ps(slot[s], row[0], q.x), _mm512_fmadd_ps(slot[s], row[1], q.y),
-             _mm512_fmadd_ps(slot[s], row[2], q.z)};
-      }
-    }
+    const Soa3 q = blendTransform16<false>(
+        palette, joints, slot, loadNormalsSoa(c, normals, refs, refs_count, amounts, k));
     const __m512 length2 =
         _mm512_fmadd_ps(q.x, q.x, _mm512_fmadd_ps(q.y, q.y, _mm512_mul_ps(q.z, q.z)));
     const __m512 inverse = inverseSqrtAvx512(length2);
@@ -423,15 +418,11 @@ BULGEKIT_AVX512 void avx512Pieces(const FrameLayout& layout, const float* palett
   }
 }
 
-template <int kInfluences, bool kNormals>
-struct Avx512Family {
-  static constexpr PiecesFn fn = avx512Pieces<kInfluences, kNormals>;
-};
-
 }  // namespace
 
 PiecesFn avx512Kernel(int influences, bool normals) {
-  return choose<Avx512Family>(influences, normals);
+  return choose<avx512Pieces<4, false>, avx512Pieces<4, true>, avx512Pieces<8, false>,
+                avx512Pieces<8, true>>(influences, normals);
 }
 
 }  // namespace bulgekit::detail

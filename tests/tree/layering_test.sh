@@ -7,12 +7,12 @@ root="$1"
 cd "$root"
 
 # Layer 1: format and math. Layer 2: files, projects, scenes, server, pictures.
-lower=(diagnostic catalogue format catalogue_json rig profile deformer thread_pool embedded)
+lower=(diagnostic catalogue format catalogue_json rig profile deformer thread_pool embedded linear_algebra)
 forbidden_for_lower='bulgekit/(file_io|project|scene|references|character|demo|server|plot|render|editing|merge)\.h|tiny_gltf|httplib|cairo|<fstream>|<filesystem>'
 
 status=0
 for name in "${lower[@]}"; do
-  for file in "include/bulgekit/$name.h" "src/$name.cpp"; do
+  for file in "include/bulgekit/$name.h" "src/$name.cpp" "src/$name.h" src/"$name"_*.cpp src/"$name"_*.h; do
     [ -f "$file" ] || continue
     if grep -nE "#include.*($forbidden_for_lower)" "$file"; then
       echo "layering: $file is in the format/math layer but includes a higher layer (above)"
