@@ -925,6 +925,17 @@ struct BulgeServer::State {
       joints = json::array(
           {{{"joint", "shoulder"}, {"bulge_angle", 90.0}, {"factor", 1.0}, {"mirror", false}}});
     }
+    // The page draws each previewed bone and its 0° side (docs/deformer.md, Binding).
+    json bones = json::array();
+    for (const PreviewMesh& mesh : meshes) {
+      for (const RigJoint& joint : mesh.skeleton.joints) {
+        if (!joint.bulge || joint.children.empty()) continue;
+        bones.push_back(
+            {{"joint", joint.name},
+             {"inverse_bind", joint.inverse_bind},
+             {"child_inverse_bind", mesh.skeleton.joints[joint.children[0]].inverse_bind}});
+      }
+    }
     double max_angle = 0;
     for (const json& j : joints) max_angle = std::max(max_angle, j["bulge_angle"].get<double>());
     if (previews.size() >= kMaxPreviewEngines && !previews.count(code)) {
@@ -943,6 +954,7 @@ struct BulgeServer::State {
                    {"scene", chosen},
                    {"scenes", std::move(scenes_json)},
                    {"joints", std::move(joints)},
+                   {"bones", std::move(bones)},
                    // A bulge_angle of 0 means always full; the slider still needs a range.
                    {"bulge_angle", max_angle > 0 ? max_angle : 90.0},
                    {"meshes", entry.engine->meshNames()},

@@ -24,7 +24,7 @@ trap stop_serve EXIT
 
 start_serve "$work/project" "$work/serve.log"
 echo "url: ${SERVE_URL%%token=*}token=..."
-BULGE_URL="$SERVE_URL" BULGE_PROJECT_DIR="$work/project" ARTIFACTS="$artifacts" CHROMIUM="$chromium" \
+BULGE="$BULGE" BULGE_URL="$SERVE_URL" BULGE_PROJECT_DIR="$work/project" ARTIFACTS="$artifacts" CHROMIUM="$chromium" \
   node "$SOURCE_DIR/tests/e2e/editor.spec.mjs"
 kill -0 "$SERVE_PID"  # still up after the whole session
 stop_serve

@@ -1,8 +1,10 @@
 // End-to-end test of the browser Lister and Section editor: playwright-core
 // drives Debian's chromium against a running `bulge serve`.
 //
-//   BULGE_URL=http://127.0.0.1:PORT/?token=... BULGE_PROJECT_DIR=DIR \
+//   BULGE=path/to/bulge BULGE_URL=http://127.0.0.1:PORT/?token=... BULGE_PROJECT_DIR=DIR \
 //   ARTIFACTS=DIR node tests/e2e/editor.spec.mjs
+//
+// BULGE is started again by the restart step (tests/e2e/rigger_steps.mjs).
 //
 // The project must hold the default catalogue and wire/arm.gltf, whose
 // "shoulder" joint references "Biceps" (code 2), as `bulge demo DIR` makes it.
@@ -12,6 +14,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { createRequire } from 'node:module';
 import { fileURLToPath } from 'node:url';
+import { riggerSteps } from './rigger_steps.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const require = createRequire(path.join(here, '..', '..', 'package.json'));
@@ -25,6 +28,7 @@ assert.ok(project, 'BULGE_PROJECT_DIR is required');
 fs.mkdirSync(artifacts, { recursive: true });
 const catalogue = path.join(project, 'misc_data', 'bulge_types');
 const readCatalogue = () => fs.readFileSync(catalogue, 'utf8');
+const defaultCatalogue = readCatalogue();
 
 const tid = (id) => `[data-testid="${id}"]`;
 let step = 0;
@@ -40,8 +44,7 @@ function log(message) {
   process.stdout.write(`e2e: ${message}\n`);
 }
 
-async function openPage(browser) {
-  const page = await browser.newPage({ viewport: { width: 1500, height: 900 } });
+function watch(page) {
   page.on('pageerror', (e) => pageErrors.push(String(e)));
   page.on('console', (m) => {
     // Refused requests (409, 428) are part of the flows under test; Chrome logs each one.
@@ -49,6 +52,11 @@ async function openPage(browser) {
       pageErrors.push(`console: ${m.text()}`);
     }
   });
+}
+
+async function openPage(browser) {
+  const page = await browser.newPage({ viewport: { width: 1500, height: 900 } });
+  watch(page);
   await page.goto(url);
   await page.waitForSelector('body[data-ready="true"]', { timeout: 20000 });
   return page;
@@ -342,6 +350,11 @@ try {
   log('a skipped code is not handed out; delete keeps the skipped definition in place');
 
   assert.deepEqual(pageErrors, [], 'no errors in the page');
+
+  // 7. The Section editor as a rigger works in it (issue 15).
+  await page.close();
+  fs.writeFileSync(catalogue, defaultCatalogue);
+  await riggerSteps({ browser, url, project, artifacts, bulge: process.env.BULGE, pageErrors, watch });
   log('all passed');
 } catch (e) {
   const pages = browser.contexts().flatMap((c) => c.pages());

@@ -19,7 +19,13 @@ function sessionToken() {
   return sessionStorage.getItem(TOKEN_KEY) || '';
 }
 
-const token = sessionToken();
+let token = sessionToken();
+
+// Every failed request is told here (status 0: the server is unreachable), so
+// the page can say so and reconnect (js/connection.js).
+const failureListeners = [];
+export const onRequestFailure = (listener) => failureListeners.push(listener);
+const failed = (status, path) => { for (const l of failureListeners) l(status, path); };
 
 export class ApiError extends Error {
   constructor(status, body) {
@@ -40,6 +46,7 @@ async function request(method, path, body, { binary = false } = {}) {
   try {
     response = await fetch(path, init);
   } catch (e) {
+    failed(0, path);
     throw new ApiError(0, { error: 'the server is not reachable (is bulge serve still running?)' });
   }
   if (!response.ok) {
@@ -49,6 +56,7 @@ async function request(method, path, body, { binary = false } = {}) {
     } catch (e) {
       parsed = { error: `HTTP ${response.status}` };
     }
+    failed(response.status, path);
     throw new ApiError(response.status, parsed);
   }
   if (binary) {
@@ -64,6 +72,11 @@ async function request(method, path, body, { binary = false } = {}) {
 
 export const api = {
   hasToken: () => token !== '',
+  // A new token (the server was restarted): kept for this tab, like the first.
+  setToken: (value) => {
+    token = value;
+    sessionStorage.setItem(TOKEN_KEY, value);
+  },
   list: () => request('GET', '/api/bulges'),
   version: () => request('GET', '/api/version'),
   get: (code) => request('GET', `/api/bulges/${code}`),
