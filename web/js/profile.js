@@ -96,12 +96,14 @@ export function draw() {
   svgEl('text', { x: (sx(0) + sx(1)) / 2, y: H - 8, class: 'axis-label', 'text-anchor': 'middle' }, svg).textContent = 'p and x: along the bone →';
   // The other sections, faint, so that the one on screen is seen among them.
   const ghosts = svgEl('g', { class: 'ghosts' }, svg);
+  let labelled = 0;
   for (const other of state.draft.sections) {
     if (other === section) continue;
     const points = state.profiles[other.angle];
     if (!points || points.length < 2) continue;
     svgEl('path', { d: pathOf(points), class: 'ghost', 'data-testid': 'ghost-curve', 'data-angle': other.angle }, ghosts);
-    const [, lx, ly] = points[Math.floor(points.length * 0.6)];
+    // Labels at different places along the curves, so that curves that coincide keep apart labels.
+    const [, lx, ly] = points[Math.floor(points.length * (0.55 + 0.12 * (labelled++ % 3)))];
     svgEl('text', { x: sx(lx) + 4, y: sy(ly) - 4, class: 'ghost-label' }, ghosts).textContent = `${other.angle}°`;
   }
   const points = state.profiles[section.angle];
