@@ -26,6 +26,7 @@
 #include <map>
 #include <mutex>
 #include <random>
+#include <set>
 #include <thread>
 
 #include <fmt/format.h>
@@ -927,9 +928,10 @@ struct BulgeServer::State {
     }
     // The page draws each previewed bone and its 0° side (docs/deformer.md, Binding).
     json bones = json::array();
+    std::set<std::string> boned;  // primitives of one skin share its bones
     for (const PreviewMesh& mesh : meshes) {
       for (const RigJoint& joint : mesh.skeleton.joints) {
-        if (!joint.bulge || joint.children.empty()) continue;
+        if (!joint.bulge || joint.children.empty() || !boned.insert(joint.name).second) continue;
         bones.push_back(
             {{"joint", joint.name},
              {"inverse_bind", joint.inverse_bind},

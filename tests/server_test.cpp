@@ -992,6 +992,12 @@ TEST_F(ServerTest, PreviewDeformsTheReferencingSceneAndFollowsAKeypoint) {
   const std::size_t vertices = info["vertex_count"].get<std::size_t>();
   ASSERT_GT(vertices, 100u);
   EXPECT_EQ(info["indices"].size(), info["triangle_count"].get<std::size_t>() * 3);
+  // The bone the page draws: the shoulder and its first child (the elbow), apart.
+  ASSERT_EQ(info["bones"].size(), 1u);
+  EXPECT_EQ(info["bones"][0]["joint"], "shoulder");
+  ASSERT_EQ(info["bones"][0]["inverse_bind"].size(), 16u);
+  ASSERT_EQ(info["bones"][0]["child_inverse_bind"].size(), 16u);
+  EXPECT_NE(info["bones"][0]["inverse_bind"], info["bones"][0]["child_inverse_bind"]);
 
   Definition biceps = onDisk(2);
   const auto preview = [&](const Definition& d, double bend) {
@@ -1036,6 +1042,8 @@ TEST_F(ServerTest, PreviewDeformsTheReferencingSceneAndFollowsAKeypoint) {
 TEST_F(ServerTest, PreviewFallsBackToTheDemoArm) {
   const json info = get("/api/preview/setup?code=5").js();
   EXPECT_EQ(info["source"], "demo");
+  ASSERT_EQ(info["bones"].size(), 1u);
+  EXPECT_EQ(info["bones"][0]["joint"], "shoulder");
   EXPECT_EQ(info["scene"], std::string(kDemoArmName));
   EXPECT_EQ(info["joints"][0]["joint"], "shoulder");
   const Definition generic = onDisk(5);

@@ -3,20 +3,24 @@ import { $ } from './util.js';
 import { ApiError } from './api.js';
 
 // A message over the page (it never pushes the layout down). Errors stay
-// until dismissed or until `clearBanner` is called by what fixed them.
+// until dismissed, or (about the draft) until the draft is valid.
 let bannerTimer = null;
-export function banner(text, kind = 'info', sticky = false) {
+export function banner(text, kind = 'info', sticky = false, { aboutDraft = false } = {}) {
   const el = $('banner');
   $('banner-text').textContent = text;
   el.className = `banner ${kind}`;
   el.dataset.kind = kind;
+  el.dataset.aboutDraft = aboutDraft ? 'true' : 'false';
   clearTimeout(bannerTimer);
   if (!sticky) bannerTimer = setTimeout(() => el.classList.add('hidden'), 6000);
 }
 
-export function clearBanner() {
+// A message about what was wrong with the draft goes once the draft is valid.
+export function clearDraftBanner() {
+  const el = $('banner');
+  if (el.dataset.aboutDraft !== 'true') return;
   clearTimeout(bannerTimer);
-  $('banner').classList.add('hidden');
+  el.classList.add('hidden');
 }
 
 export function reportError(e, what) {

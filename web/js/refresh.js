@@ -6,7 +6,7 @@ import { state, notify, subscribe } from './store.js';
 import { clone, coalesce } from './util.js';
 import { normalised } from './draft.js';
 import { schedulePreview } from './preview_panel.js';
-import { clearBanner } from './dialogs.js';
+import { clearDraftBanner } from './dialogs.js';
 
 // Which keypoints of a section the server's rule points at: the ones whose p
 // leaves [0, 1] or falls below the one before (docs/format.md). Only used to
@@ -42,7 +42,7 @@ export const scheduleCheck = coalesce(async () => {
     state.rules = rules;
     if (result.ok) {
       state.lastValid = draft;
-      clearBanner();
+      clearDraftBanner();
     }
   } catch (e) {
     // Unreachable: the verdict stays as it was (js/connection.js says why).

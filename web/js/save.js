@@ -9,7 +9,7 @@ import { loadListing, choose } from './lister.js';
 export async function save() {
   if (!state.draft || state.code === null) return;
   if (state.rule) {
-    banner(`Cannot save: ${state.rule}`, 'error');
+    banner(`Cannot save: ${state.rule}`, 'error', false, { aboutDraft: true });
     return;
   }
   const draft = normalised(state.draft);
@@ -38,7 +38,7 @@ export async function save() {
       }
       if (e.status === 409) return staleRefused();
       if (e.status === 422) {
-        banner(`Cannot save: ${e.message}`, 'error', true);
+        banner(`Cannot save: ${e.message}`, 'error', true, { aboutDraft: true });
         return;
       }
       reportError(e, 'Cannot save');

@@ -22,7 +22,7 @@ function addSection() {
   const input = $('section-angle-input');
   const problem = freeAngleProblem(input.value);
   if (problem) {
-    banner(problem, 'error');
+    banner(problem, 'error', false, { aboutDraft: true });
     return;
   }
   const before = snapshot();
