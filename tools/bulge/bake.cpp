@@ -8,6 +8,7 @@
 #include <string>
 
 #include "bulgekit/character.h"
+#include "bulgekit/rebake.h"
 #include "command.h"
 #include "progress.h"
 #include "scene_options.h"
@@ -34,7 +35,9 @@ int runBake(const BakeCommandOptions& options) {
     return kExitUsage;
   }
   int failure_exit = kExitFaulty;
-  std::optional<bulgekit::SceneDocument> document = loadSceneFile(options.scene, failure_exit);
+  bulgekit::SceneContent content;
+  std::optional<bulgekit::SceneDocument> document =
+      loadSceneFile(options.scene, failure_exit, false, &content);
   if (!document) return failure_exit;
   std::optional<ProjectCatalogue> catalogue = loadCatalogueForScene(options.project, options.scene);
   if (!catalogue) return kExitUsage;
@@ -49,6 +52,13 @@ int runBake(const BakeCommandOptions& options) {
   progress.finish();
   printDiagnostics(options.scene, result.diagnostics);
   if (!result.ok()) return kExitFaulty;
+  const bulgekit::BakeProvenance provenance =
+      bulgekit::makeProvenance(*document, content, catalogue->load.read.catalogue, bake_options);
+  if (std::optional<bulgekit::Diagnostic> error =
+          bulgekit::stampProvenance(*document, provenance)) {
+    printDiagnostics(options.scene, {*error});
+    return kExitFaulty;
+  }
   if (std::optional<bulgekit::Diagnostic> error = bulgekit::saveScene(*document, options.output)) {
     printError(error->message);
     return kExitUsage;

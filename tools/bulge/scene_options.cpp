@@ -8,7 +8,8 @@
 namespace bulge {
 
 std::optional<bulgekit::SceneDocument> loadSceneFile(const std::string& path, int& failure_exit,
-                                                     bool allow_attribute_errors) {
+                                                     bool allow_attribute_errors,
+                                                     bulgekit::SceneContent* content) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     printError("cannot read '" + path +
@@ -17,7 +18,10 @@ std::optional<bulgekit::SceneDocument> loadSceneFile(const std::string& path, in
     return std::nullopt;
   }
   failure_exit = kExitFaulty;
-  bulgekit::SceneLoadResult loaded = bulgekit::loadScene(path);
+  bulgekit::SceneForBake for_bake;
+  if (content) for_bake = bulgekit::loadSceneForBake(path);
+  bulgekit::SceneLoadResult loaded = content ? std::move(for_bake.load) : bulgekit::loadScene(path);
+  if (content && for_bake.content) *content = *for_bake.content;
   printDiagnostics(path, loaded.diagnostics);
   if (!loaded.document) return std::nullopt;
   if (!allow_attribute_errors && bulgekit::hasErrors(loaded.diagnostics)) return std::nullopt;

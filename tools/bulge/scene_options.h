@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 
+#include "bulgekit/rebake.h"
 #include "bulgekit/scene.h"
 #include "project_options.h"
 
@@ -14,9 +15,11 @@ namespace bulge {
 // cannot be used, with `failure_exit` set: kExitUsage when the file cannot be
 // read at all, kExitFaulty when its content is at fault.
 // `allow_attribute_errors` keeps a document whose only faults are bad joint
-// attributes, so that assign/unassign can repair them.
+// attributes, so that assign/unassign can repair them. With `content`, the
+// hashes of the bytes read are stored there (a bake's provenance, docs/rebake.md).
 std::optional<bulgekit::SceneDocument> loadSceneFile(const std::string& path, int& failure_exit,
-                                                     bool allow_attribute_errors = false);
+                                                     bool allow_attribute_errors = false,
+                                                     bulgekit::SceneContent* content = nullptr);
 
 // The catalogue for a scene: --catalogue, else --project, else the project the
 // scene lies in, else $BULGE_PROJECT or the nearest misc_data/ above.
