@@ -18,6 +18,7 @@ packages=(
   util-linux tmux
   python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest
   strace
+  slurm-wlm munge
 )
 
 missing=()

@@ -27,7 +27,8 @@ file(GLOB CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.sh)
 foreach(script IN LISTS CLI_TESTS)
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli.${name} COMMAND bash ${script})
-  set_tests_properties(cli.${name} PROPERTIES TIMEOUT 600 ENVIRONMENT
+  # Exit 77: skipped, with the reason printed (a test that needs a service that cannot start).
+  set_tests_properties(cli.${name} PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 ENVIRONMENT
     "BULGE=$<TARGET_FILE:bulge>;SOURCE_DIR=${PROJECT_SOURCE_DIR};WORK_ROOT=${CMAKE_CURRENT_BINARY_DIR}/cli-work")
 endforeach()
 
