@@ -9,7 +9,7 @@ endif()
 set(PYBIND11_FINDPYTHON ON)
 find_package(pybind11 CONFIG REQUIRED)
 pybind11_add_module(bulgekit_python MODULE NO_EXTRAS
-  module.cpp bind_catalogue.cpp bind_project.cpp bind_scene.cpp bind_deformer.cpp)
+  module.cpp bind_catalogue.cpp bind_project.cpp bind_scene.cpp bind_deformer.cpp bind_rebake.cpp)
 set_target_properties(bulgekit_python PROPERTIES
   OUTPUT_NAME bulgekit
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)

@@ -28,5 +28,6 @@ void bindCatalogue(pybind11::module_& module);
 void bindProject(pybind11::module_& module);
 void bindScene(pybind11::module_& module);
 void bindDeformer(pybind11::module_& module);
+void bindRebake(pybind11::module_& module);
 
 }  // namespace bulgekit::python

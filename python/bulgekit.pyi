@@ -1,6 +1,7 @@
 """Type stubs for the bulgekit module (docs/python.md)."""
 import enum
 import os
+import pathlib
 from typing import Callable, Optional, Sequence, Union
 
 import numpy as np
@@ -213,3 +214,40 @@ def bind(skeleton: Skeleton, catalogue: Catalogue, positions: npt.ArrayLike,
          joints: npt.ArrayLike, weights: npt.ArrayLike, indices: Optional[npt.ArrayLike] = None,
          normals: Optional[npt.ArrayLike] = None, influences: int = 4,
          threads: int = 1) -> BoundMesh: ...
+
+# Rebakes (docs/rebake.md)
+
+class StaleReason:
+    cause: str  # 'missing_output', 'no_provenance', 'tool_version', 'options',
+                # 'scene_changed', 'definition_changed', 'definition_missing'
+    message: str
+    code: Optional[int]
+
+class BakeTarget:
+    project: pathlib.Path
+    scene: pathlib.Path
+    output: pathlib.Path
+    reasons: list[StaleReason]
+    stale: bool
+
+class TargetBake:
+    target: BakeTarget
+    ok: bool
+    diagnostics: list[Diagnostic]
+    morph_targets: int
+    keys: int
+
+class RebakeResult:
+    bakes: list[TargetBake]
+    ok: bool
+
+def stale_bakes(projects: Sequence[PathLike], *,
+                output_pattern: str = "{project}/out/{name}_bulged.glb",
+                tolerance: float = 0.001, fps: float = 0.0,
+                quantize: bool = False) -> list[BakeTarget]: ...
+def rebake(projects: Sequence[PathLike], *,
+           output_pattern: str = "{project}/out/{name}_bulged.glb",
+           tolerance: float = 0.001, fps: float = 0.0, quantize: bool = False, jobs: int = 0,
+           progress: Optional[Callable[[int, int, pathlib.Path], object]] = None
+           ) -> RebakeResult: ...
+def bake_provenance(output: PathLike) -> Optional[dict[str, object]]: ...

@@ -61,4 +61,5 @@ PYBIND11_MODULE(bulgekit, module) {
   bindProject(module);
   bindScene(module);
   bindDeformer(module);
+  bindRebake(module);
 }

@@ -45,7 +45,25 @@ def test_bake_adds_a_target_per_bulged_joint(demo_project, bulge, tmp_path):
     scene.save(ours)
     theirs = tmp_path / "theirs.glb"
     assert bulge("bake", demo_project / "wire" / "arm.gltf", "-o", theirs).returncode == 0
-    assert ours.read_bytes() == theirs.read_bytes()
+    # The same file but for the provenance record `bulge bake` adds (docs/rebake.md): an
+    # in-memory Scene may have been changed since it was read, so its bake records none.
+    assert bulgekit.bake_provenance(ours) is None
+    assert bulgekit.bake_provenance(theirs)["scene"] == "arm.gltf"
+    assert glb_without_provenance(ours) == glb_without_provenance(theirs)
+
+
+def glb_without_provenance(path):
+    """A .glb's JSON (without asset.extras.bulgekit) and BIN chunk."""
+    import json
+    import struct
+    data = path.read_bytes()
+    json_length = struct.unpack("<I", data[12:16])[0]
+    document = json.loads(data[20:20 + json_length])
+    extras = document["asset"].get("extras", {})
+    extras.pop("bulgekit", None)
+    if not extras:
+        document["asset"].pop("extras", None)
+    return document, data[20 + json_length:]
 
 
 @pytest.mark.parametrize("time", [0.0, 0.7, 1.0])
