@@ -244,7 +244,7 @@ int runRebake(const RebakeOptions& options) {
                              stale, stale == 1 ? "" : "s",
                              failed ? fmt::format(", {} failed", failed) : "");
   }
-  if (!scan.ok() || !bulgekit::RebakeResult{{}, result.diagnostics}.ok()) return kExitUsage;
+  if (!scan.ok() || bulgekit::hasErrors(result.diagnostics)) return kExitUsage;
   return failed == 0 ? kExitOk : kExitFaulty;
 }
 
