@@ -19,6 +19,7 @@ packages=(
   python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest
   strace
   blender xvfb xauth
+  slurm-wlm munge
 )
 
 missing=()
