@@ -15,10 +15,12 @@ if(BULGEKIT_CCACHE)
 endif()
 
 option(BULGEKIT_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
-option(BULGEKIT_BENCH "Build the benchmarks" ON)
-option(BULGEKIT_TESTS "Build the tests" ON)
+# Tests, benchmarks and the Python module are built only when bulgekit is the
+# top-level project, not when another project adds it with add_subdirectory.
+option(BULGEKIT_BENCH "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(BULGEKIT_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
 option(BULGEKIT_FUZZ "Build the libFuzzer targets (clang only)" OFF)
-option(BULGEKIT_PYTHON "Build the Python module (pybind11; docs/python.md)" ON)
+option(BULGEKIT_PYTHON "Build the Python module (pybind11; docs/python.md)" ${PROJECT_IS_TOP_LEVEL})
 
 add_compile_options(-Wall -Wextra)
 if(BULGEKIT_SANITIZE)
@@ -79,26 +81,142 @@ else()
   bulgekit_embed(webVendorFiles ${PROJECT_SOURCE_DIR}/cmake ${CMAKE_BINARY_DIR}/embedded_web_vendor.cpp)
 endif()
 
-# One library; its layers are kept apart by tests/layering_test.sh, not by targets.
-file(GLOB BULGEKIT_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp)
-add_library(bulgekit STATIC ${BULGEKIT_SOURCES} ${CMAKE_BINARY_DIR}/embedded_data.cpp
-            ${CMAKE_BINARY_DIR}/embedded_web.cpp ${CMAKE_BINARY_DIR}/embedded_web_vendor.cpp)
+# The library, one target per layer (README.md, "Layers"; the layering test
+# tests/tree/layering_test.sh checks the includes). Each list is one file per
+# line; a src/*.cpp that is in no list stops the configure (below).
+set(BULGEKIT_FORMAT_SOURCES
+  src/catalogue.cpp
+  src/catalogue_json.cpp
+  src/diagnostic.cpp
+  src/editing.cpp
+  src/embedded.cpp
+  src/file_io.cpp
+  src/format.cpp
+  src/format_splice.cpp
+  src/posix_file.cpp
+  src/profile.cpp
+  src/project.cpp
+  src/thread_pool.cpp
+)
+set(BULGEKIT_DEFORMER_SOURCES
+  src/deformer.cpp
+  src/deformer_kernels.cpp
+)
+set(BULGEKIT_SCENE_SOURCES
+  src/character.cpp
+  src/journal.cpp
+  src/merge.cpp
+  src/references.cpp
+  src/scene.cpp
+  src/scene_animation.cpp
+  src/scene_demo.cpp
+  src/scene_save.cpp
+  src/scene_uri.cpp
+  src/scene_weights.cpp
+  src/scene_write.cpp
+)
+set(BULGEKIT_PICTURES_SOURCES
+  src/demo.cpp
+  src/plot.cpp
+  src/render.cpp
+  src/scene_render.cpp
+)
+set(BULGEKIT_SERVER_SOURCES
+  src/server.cpp
+  src/server_bulges.cpp
+  src/server_catalogue.cpp
+  src/server_gate.cpp
+  src/server_http.cpp
+  src/server_preview.cpp
+  src/server_preview_api.cpp
+  src/server_project.cpp
+  src/server_routes.cpp
+  src/server_sections.cpp
+)
+set(BULGEKIT_IMPORT_SOURCES
+  src/import.cpp
+  src/import_animation.cpp
+  src/import_build.cpp
+  src/import_materials.cpp
+)
+set(BULGEKIT_LAYERS format deformer scene pictures server import)
+
+file(GLOB BULGEKIT_ALL_SOURCES CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/*.cpp)
+foreach(source IN LISTS BULGEKIT_ALL_SOURCES)
+  set(listed FALSE)
+  foreach(layer IN LISTS BULGEKIT_LAYERS)
+    string(TOUPPER ${layer} upper)
+    if(source IN_LIST BULGEKIT_${upper}_SOURCES)
+      set(listed TRUE)
+    endif()
+  endforeach()
+  if(NOT listed)
+    message(FATAL_ERROR "${source} is in no layer: add it to one of the BULGEKIT_*_SOURCES lists")
+  endif()
+endforeach()
+
+include(GNUInstallDirs)
+# The Python module links the static libraries into a shared object.
+set(BULGEKIT_WITH_PYTHON OFF)
+if(BULGEKIT_PYTHON AND NOT BULGEKIT_SANITIZE AND NOT BULGEKIT_FUZZ)
+  set(BULGEKIT_WITH_PYTHON ON)
+endif()
+foreach(layer IN LISTS BULGEKIT_LAYERS)
+  string(TOUPPER ${layer} upper)
+  add_library(bulgekit_${layer} STATIC ${BULGEKIT_${upper}_SOURCES})
+  add_library(bulgekit::${layer} ALIAS bulgekit_${layer})
+  set_target_properties(bulgekit_${layer} PROPERTIES EXPORT_NAME ${layer})
+  if(BULGEKIT_WITH_PYTHON)
+    set_target_properties(bulgekit_${layer} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  endif()
+  target_include_directories(bulgekit_${layer}
+    PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+    PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  # Header-only libraries are needed to compile bulgekit, not to link it.
+  target_link_libraries(bulgekit_${layer} PRIVATE fmt::fmt $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+endforeach()
+target_sources(bulgekit_format PRIVATE ${CMAKE_BINARY_DIR}/embedded_data.cpp)
+target_sources(bulgekit_server PRIVATE ${CMAKE_BINARY_DIR}/embedded_web.cpp
+                                       ${CMAKE_BINARY_DIR}/embedded_web_vendor.cpp)
+target_link_libraries(bulgekit_format PUBLIC Threads::Threads)
+target_link_libraries(bulgekit_deformer PUBLIC bulgekit_format PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen>)
+target_link_libraries(bulgekit_scene PUBLIC bulgekit_deformer PRIVATE tinygltf)
+target_link_libraries(bulgekit_pictures PUBLIC bulgekit_scene PRIVATE PkgConfig::CAIRO)
+target_link_libraries(bulgekit_server PUBLIC bulgekit_scene PRIVATE PkgConfig::HTTPLIB)
+# bulge import (src/import*.cpp) reads FBX, COLLADA and the rest through assimp.
+target_link_libraries(bulgekit_import PUBLIC bulgekit_scene PRIVATE tinygltf PkgConfig::ASSIMP)
+
+# Every layer.
+add_library(bulgekit INTERFACE)
 add_library(bulgekit::bulgekit ALIAS bulgekit)
-target_include_directories(bulgekit PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(bulgekit
-  PUBLIC Threads::Threads
-  PRIVATE fmt::fmt nlohmann_json::nlohmann_json tinygltf Eigen3::Eigen PkgConfig::CAIRO PkgConfig::HTTPLIB)
-target_link_libraries(bulgekit PRIVATE PkgConfig::ASSIMP)
+foreach(layer IN LISTS BULGEKIT_LAYERS)
+  target_link_libraries(bulgekit INTERFACE bulgekit_${layer})
+endforeach()
 
 file(GLOB BULGE_TOOL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/bulge/*.cpp)
 add_executable(bulge ${BULGE_TOOL_SOURCES})
 target_link_libraries(bulge PRIVATE bulgekit::bulgekit CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 
-# The Python module links the static library into a shared object. It is left
-# out of the sanitizer and fuzzing builds: an instrumented extension needs the
-# sanitizer runtime preloaded into the interpreter.
-if(BULGEKIT_PYTHON AND NOT BULGEKIT_SANITIZE AND NOT BULGEKIT_FUZZ)
-  set_target_properties(bulgekit PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# The package: find_package(bulgekit CONFIG) from an install prefix
+# (examples/CMakeLists.txt; cmake/bulgekitConfig.cmake.in).
+include(CMakePackageConfigHelpers)
+set(BULGEKIT_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/bulgekit)
+list(TRANSFORM BULGEKIT_LAYERS PREPEND bulgekit_ OUTPUT_VARIABLE BULGEKIT_LAYER_TARGETS)
+install(TARGETS ${BULGEKIT_LAYER_TARGETS} bulgekit EXPORT bulgekitTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS bulge RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/bulgekit DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT bulgekitTargets NAMESPACE bulgekit:: DESTINATION ${BULGEKIT_CMAKE_DIR})
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/bulgekitConfig.cmake.in
+                              ${CMAKE_BINARY_DIR}/bulgekitConfig.cmake INSTALL_DESTINATION ${BULGEKIT_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/bulgekitConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/bulgekitConfig.cmake ${CMAKE_BINARY_DIR}/bulgekitConfigVersion.cmake
+        DESTINATION ${BULGEKIT_CMAKE_DIR})
+
+# The Python module is left out of the sanitizer and fuzzing builds: an
+# instrumented extension needs the sanitizer runtime preloaded into the interpreter.
+if(BULGEKIT_WITH_PYTHON)
   add_subdirectory(python)
 endif()
 
@@ -109,6 +227,6 @@ endif()
 if(BULGEKIT_BENCH AND NOT BULGEKIT_SANITIZE AND NOT BULGEKIT_FUZZ)
   add_subdirectory(bench)
 endif()
-if(BULGEKIT_FUZZ)
+if(BULGEKIT_FUZZ AND PROJECT_IS_TOP_LEVEL)
   add_subdirectory(fuzz)
 endif()

@@ -67,7 +67,7 @@ int openRetrying(const char* path, int flags, mode_t mode) {
 
 std::vector<std::string_view> faultItems() {
   std::vector<std::string_view> items;
-  const char* spec = std::getenv("BULGEKIT_FAULT");
+  const char* spec = std::getenv(kFaultEnvironment.data());
   if (spec == nullptr) return items;
   std::string_view rest(spec);
   while (!rest.empty()) {

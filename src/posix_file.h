@@ -60,6 +60,9 @@ class UniqueFd {
 // open(2) with O_CLOEXEC, again while a signal interrupts it.
 [[nodiscard]] int openRetrying(const char* path, int flags, mode_t mode = 0);
 
+// The environment variable of the fault-injection test hook (docs/projects.md).
+inline constexpr std::string_view kFaultEnvironment = "BULGEKIT_FAULT";
+
 // The items of the BULGEKIT_FAULT test hook (docs/projects.md), comma-separated, in order;
 // empty when the variable is not set. Each writer reads the items it knows.
 [[nodiscard]] std::vector<std::string_view> faultItems();

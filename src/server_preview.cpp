@@ -40,7 +40,7 @@ Mat4 multiply(const Mat4& a, const Mat4& b) {
 }
 
 // Where a joint stands in bind space: the translation of the inverse of its
-// inverse bind matrix (DESIGN §5), computed without a general 4x4 inverse.
+// inverse bind matrix (docs/scenes.md, "What is read"), computed without a general 4x4 inverse.
 Vec3 bindPosition(const Mat4& inverse_bind) {
   const auto m = [&](int r, int c) { return inverse_bind[c * 4 + r]; };
   const double det = m(0, 0) * (m(1, 1) * m(2, 2) - m(1, 2) * m(2, 1)) -

@@ -46,3 +46,26 @@ if(TARGET bulgekit_python)
   set_tests_properties(python.pytest PROPERTIES TIMEOUT 600 ENVIRONMENT
     "PYTHONPATH=${PROJECT_BINARY_DIR}/python;BULGE=$<TARGET_FILE:bulge>;SOURCE_DIR=${PROJECT_SOURCE_DIR};WORK_ROOT=${CMAKE_CURRENT_BINARY_DIR}/python-work")
 endif()
+
+# The installed package (tests/package/): `cmake --install` into a prefix of
+# this build tree, then small projects configured against it with find_package.
+set(BULGEKIT_PACKAGE_FLAGS "")
+if(BULGEKIT_SANITIZE)
+  set(BULGEKIT_PACKAGE_FLAGS "-fsanitize=address,undefined")
+endif()
+set(BULGEKIT_PACKAGE_ENVIRONMENT
+  "PACKAGE_PREFIX=${CMAKE_CURRENT_BINARY_DIR}/package-work/prefix"
+  "SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+  "WORK_ROOT=${CMAKE_CURRENT_BINARY_DIR}/package-work"
+  "CXX=${CMAKE_CXX_COMPILER}"
+  "CXX_FLAGS=${BULGEKIT_PACKAGE_FLAGS}"
+  "LAUNCHER=${BULGEKIT_CCACHE}")
+file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/package-work)
+add_test(NAME package.install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/install.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(package.install PROPERTIES FIXTURES_SETUP bulgekit_package)
+foreach(name example format_only)
+  add_test(NAME package.${name} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/${name}_test.sh)
+  set_tests_properties(package.${name} PROPERTIES FIXTURES_REQUIRED bulgekit_package)
+endforeach()
+set_tests_properties(package.install package.example package.format_only PROPERTIES
+  TIMEOUT 600 ENVIRONMENT "${BULGEKIT_PACKAGE_ENVIRONMENT}")

@@ -18,6 +18,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../src/posix_file.h"
 #include "bulgekit/catalogue.h"
 #include "bulgekit/format.h"
 #include "test_support.h"

@@ -1055,9 +1055,9 @@ TEST_F(ServerTest, PreviewFallsBackToTheDemoArm) {
       200);
 }
 
-// The editor's budget (DESIGN §6): one keypoint moved at 100k vertices. Timed
-// figures belong to benchmarks, so this records the time and checks only that
-// the binding is reused and redone when it must be.
+// The editor's budget (docs/serve.md, "The API", POST /api/preview): one keypoint moved at 100k
+// vertices. Timed figures belong to benchmarks, so this records the time and checks only that the
+// binding is reused and redone when it must be.
 TEST(PreviewEngine, RebindsOnlyWhenTheDefinitionChanges) {
   const PreviewMesh subject = testing::previewCylinder();
   PreviewEngine engine({subject}, 2);

@@ -35,8 +35,6 @@ inline constexpr std::string_view kCatalogueFileName = "bulge_types";
 inline constexpr std::string_view kErrlogFileName = "errlog";
 // The environment variable that names the project when --project is not given.
 inline constexpr std::string_view kProjectEnvironment = "BULGE_PROJECT";
-// The environment variable of the fault-injection test hook (docs/projects.md).
-inline constexpr std::string_view kFaultEnvironment = "BULGEKIT_FAULT";
 
 // A failure of this layer: a message for the user, complete on its own (it names
 // the file and, for a system error, the errno text), and the errno when there is one.

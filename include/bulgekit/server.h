@@ -68,9 +68,8 @@ class BulgeServer {
   // The URL to open: http://HOST:PORT/?token=TOKEN (localhost shown as 127.0.0.1).
   [[nodiscard]] std::string url() const;
 
-  struct State;
-
  private:
+  struct State;
   std::unique_ptr<State> state_;
 };
 
@@ -100,8 +99,8 @@ struct PreviewMesh {
 
 // Deformed positions for definitions being edited, with the binding cached so
 // that moving one keypoint rebinds only the preview's bulged joints of the
-// meshes and redoes one frame (DESIGN §6: under 16 ms for 100k vertices). One
-// engine serves one code's preview; calls are serialised by the caller.
+// meshes and redoes one frame (docs/serve.md, "The API", POST /api/preview: under 16 ms for 100k
+// vertices). One engine serves one code's preview; calls are serialised by the caller.
 class PreviewEngine {
  public:
   // `meshes` are copied; each must hold joints with bulge attributes for the
@@ -132,9 +131,8 @@ class PreviewEngine {
   // The meshes' names, in order.
   [[nodiscard]] std::vector<std::string> meshNames() const;
 
-  struct Impl;
-
  private:
+  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 
