@@ -15,6 +15,14 @@ json definitionJson(const Catalogue& catalogue, std::int32_t code) {
   return json::parse(definitionToJson(*findDefinition(catalogue, code)));
 }
 
+// The reply to an edit that leaves definition `code`: it, the new version
+// and the edit's warnings.
+json editReply(const CatalogueStore::Applied& applied, std::int32_t code) {
+  return {{"definition", definitionJson(applied.catalogue, code)},
+          {"version", versionToken(applied.state)},
+          {"warnings", warningsJson(applied.report)}};
+}
+
 }  // namespace
 
 void listBulges(Api& api, const httplib::Request&, httplib::Response& res) {
@@ -74,10 +82,7 @@ void createBulge(Api& api, const httplib::Request& req, httplib::Response& res) 
                             pick_code ? std::nullopt : std::optional<std::int64_t>(definition.code),
                             reserved);
   });
-  sendJson(res, 201,
-           {{"definition", definitionJson(applied.catalogue, applied.report.code)},
-            {"version", versionToken(applied.state)},
-            {"warnings", warningsJson(applied.report)}});
+  sendJson(res, 201, editReply(applied, applied.report.code));
 }
 
 void updateBulge(Api& api, const httplib::Request& req, httplib::Response& res) {
@@ -137,10 +142,7 @@ void renameBulge(Api& api, const httplib::Request& req, httplib::Response& res) 
     }
     return report;
   });
-  sendJson(res, 200,
-           {{"definition", definitionJson(applied.catalogue, code)},
-            {"version", versionToken(applied.state)},
-            {"warnings", warningsJson(applied.report)}});
+  sendJson(res, 200, editReply(applied, code));
 }
 
 void recodeBulge(Api& api, const httplib::Request& req, httplib::Response& res) {

@@ -27,6 +27,7 @@ namespace bulgekit {
 namespace {
 
 namespace fs = std::filesystem;
+using posix::kFaultEnvironment;
 using testing::readText;
 using testing::writeText;
 
