@@ -18,6 +18,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../src/posix_file.h"
 #include "bulgekit/catalogue.h"
 #include "bulgekit/format.h"
 #include "test_support.h"
@@ -26,6 +27,7 @@ namespace bulgekit {
 namespace {
 
 namespace fs = std::filesystem;
+using posix::kFaultEnvironment;
 using testing::readText;
 using testing::writeText;
 
