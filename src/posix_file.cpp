@@ -14,6 +14,8 @@
 
 #include <fmt/format.h>
 
+#include "quoting.h"
+
 namespace bulgekit::posix {
 
 namespace fs = std::filesystem;
@@ -22,10 +24,6 @@ namespace {
 
 std::string errnoText(int error) {
   return std::generic_category().message(error);
-}
-
-std::string quoted(const fs::path& path) {
-  return fmt::format("'{}'", path.string());
 }
 
 std::string notRegular(mode_t mode) {

@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 
 #include "posix_file.h"
+#include "quoting.h"
 
 namespace bulgekit {
 
@@ -29,10 +30,6 @@ std::string errnoText(int error) {
 
 ProjectError systemError(std::string what, int error) {
   return ProjectError{fmt::format("{}: {}", what, errnoText(error)), error};
-}
-
-std::string quoted(const fs::path& path) {
-  return fmt::format("'{}'", path.string());
 }
 
 // Paths are kept absolute so that messages say exactly which folder was meant,

@@ -5,6 +5,7 @@
 #include <set>
 
 #include "bulgekit/scene.h"
+#include "quoting.h"
 #include "scene_impl.h"
 
 namespace bulgekit {
@@ -123,16 +124,6 @@ std::array<double, 4> slerp(std::array<double, 4> a, std::array<double, 4> b, do
   return normalized(out);
 }
 
-// Built by appending: GCC 12 warns falsely (-Wrestrict) on "'" + std::string.
-std::string quote(std::string_view s) {
-  std::string out;
-  out.reserve(s.size() + 2);
-  out += '\'';
-  out += s;
-  out += '\'';
-  return out;
-}
-
 }  // namespace
 
 void decodeRestPose(SceneDocument::Impl& impl) {
@@ -164,7 +155,7 @@ bool decodeAnimations(SceneDocument::Impl& impl, std::vector<Diagnostic>& diagno
   for (std::size_t a = 0; a < model.animations.size(); ++a) {
     const auto& animation = model.animations[a];
     const std::string animation_name =
-        animation.name.empty() ? "animation" + std::to_string(a) : animation.name;
+        nameOr(animation.name, "animation", static_cast<std::int64_t>(a));
     DecodedAnimation decoded;
     std::set<std::pair<int, int>> targets;  // (node, path) already animated
     for (std::size_t c = 0; c < animation.channels.size(); ++c) {
@@ -188,21 +179,20 @@ bool decodeAnimations(SceneDocument::Impl& impl, std::vector<Diagnostic>& diagno
         continue;  // a path of some extension: nothing bulgekit evaluates
       }
       const std::string where =
-          "animation " + quote(animation_name) + " channel " + std::to_string(c);
+          "animation " + quoteValue(animation_name) + " channel " + std::to_string(c);
       const auto fail = [&](const std::string& message) {
         diagnostics.push_back(sceneError(impl, where + ": " + message));
         ok = false;
       };
       const auto& node = model.nodes[static_cast<std::size_t>(out.node)];
-      const std::string node_name =
-          node.name.empty() ? "node" + std::to_string(out.node) : node.name;
+      const std::string node_name = nodeNameIn(model, out.node);
       if (out.path != DecodedChannel::Path::kWeights && node.matrix.size() == 16) {
-        fail("animates node " + quote(node_name) +
+        fail("animates node " + quoteValue(node_name) +
              ", which has a matrix (glTF animates only translation/rotation/scale)");
         continue;
       }
       if (!targets.insert({out.node, static_cast<int>(out.path)}).second) {
-        fail("animates the " + channel.target_path + " of node " + quote(node_name) +
+        fail("animates the " + channel.target_path + " of node " + quoteValue(node_name) +
              " a second time");
         continue;
       }
@@ -268,7 +258,7 @@ bool decodeAnimations(SceneDocument::Impl& impl, std::vector<Diagnostic>& diagno
               model.meshes[static_cast<std::size_t>(node.mesh)].primitives[0].targets.size();
         }
         if (targets_count == 0) {
-          fail("animates morph weights of node " + quote(node_name) +
+          fail("animates morph weights of node " + quoteValue(node_name) +
                ", whose mesh has no morph targets");
           continue;
         }
@@ -415,7 +405,7 @@ std::vector<AnimationInfo> animations(const SceneDocument& document) {
   for (std::size_t a = 0; a < impl.animations.size(); ++a) {
     AnimationInfo info;
     const auto& name = impl.model.animations[a].name;
-    info.name = name.empty() ? "animation" + std::to_string(a) : name;
+    info.name = nameOr(name, "animation", static_cast<std::int64_t>(a));
     for (const auto& sampler : impl.animations[a].samplers) {
       info.times.insert(info.times.end(), sampler.times.begin(), sampler.times.end());
     }
@@ -434,7 +424,7 @@ std::optional<int> findAnimation(const SceneDocument& document, std::string_view
   const auto& impl = SceneAccess::get(document);
   for (std::size_t a = 0; a < impl.model.animations.size(); ++a) {
     const auto& name = impl.model.animations[a].name;
-    if ((name.empty() ? "animation" + std::to_string(a) : name) == name_or_index)
+    if (nameOr(name, "animation", static_cast<std::int64_t>(a)) == name_or_index)
       return static_cast<int>(a);
   }
   int index = -1;

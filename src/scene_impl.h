@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bulgekit/scene.h"
+#include "naming.h"
 #include "scene_uri.h"
 
 namespace bulgekit {
@@ -135,11 +136,19 @@ void decodeRestPose(SceneDocument::Impl& impl);
 [[nodiscard]] std::vector<double> sampleChannel(const DecodedSampler& sampler, double time,
                                                 bool is_rotation);
 
+// The name the scene layer gives node `node` of `model`: its name, or "node<i>"
+// (docs/scenes.md, "Names").
+[[nodiscard]] inline std::string nodeNameIn(const tinygltf::Model& model, int node) {
+  return nameOr(model.nodes[static_cast<std::size_t>(node)].name, "node", node);
+}
+
 [[nodiscard]] Diagnostic sceneError(const SceneDocument::Impl& impl, std::string message);
 [[nodiscard]] Diagnostic sceneWarning(const SceneDocument::Impl& impl, std::string message);
 
-[[nodiscard]] std::optional<std::string> writeFileAtomically(const std::filesystem::path& path,
-                                                             const void* data, std::size_t size);
+// Writes `size` bytes to `path` through the one atomic writer (posix::writeFileAtomically,
+// src/posix_file.h); the reason alone when it fails, for a message that names the path itself.
+[[nodiscard]] std::optional<std::string> writeSceneBytes(const std::filesystem::path& path,
+                                                         const void* data, std::size_t size);
 
 [[nodiscard]] Mat4 multiply(const Mat4& a, const Mat4& b);
 [[nodiscard]] Mat4 inverse(const Mat4& m);

@@ -4,6 +4,7 @@
 
 #include "bulgekit/scene.h"
 #include "posix_file.h"
+#include "quoting.h"
 #include "scene_impl.h"
 
 namespace bulgekit {
@@ -317,8 +318,8 @@ std::optional<std::string> encodeBytes(const SceneDocument::Impl& impl, bool bin
 
 }  // namespace
 
-std::optional<std::string> writeFileAtomically(const std::filesystem::path& path, const void* data,
-                                               std::size_t size) {
+std::optional<std::string> writeSceneBytes(const std::filesystem::path& path, const void* data,
+                                           std::size_t size) {
   posix::AtomicWrite write;
   write.bytes = std::string_view(static_cast<const char*>(data), size);
   posix::WriteResult written = posix::writeFileAtomically(path, write);
@@ -411,7 +412,7 @@ std::optional<Diagnostic> saveScene(const SceneDocument& document,
     std::vector<std::uint8_t> bytes;
     if (auto error = encodeBytes(impl, ext == ".glb", &target_dir, bytes))
       return writeError(path, *error);
-    if (auto error = writeFileAtomically(path, bytes.data(), bytes.size()))
+    if (auto error = writeSceneBytes(path, bytes.data(), bytes.size()))
       return writeError(path, *error);
     return std::nullopt;
   } catch (const std::exception& e) {

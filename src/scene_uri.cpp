@@ -10,6 +10,7 @@
 
 #include "bulgekit/project.h"
 #include "posix_file.h"
+#include "quoting.h"
 
 namespace bulgekit {
 
@@ -183,16 +184,15 @@ UriResolution resolveSceneUri(std::string_view uri, const SceneRoots& roots) {
     return refused("cannot be resolved: " + ec.message());
   }
   if (!insideARoot(roots, canonical)) {
-    return refused("is refused: it resolves (through a symbolic link) to " +
-                   quotePath(canonical) + ", outside " + where(roots));
+    return refused("is refused: it resolves (through a symbolic link) to " + quotePath(canonical) +
+                   ", outside " + where(roots));
   }
   struct stat status {};
   if (::stat(canonical.c_str(), &status) != 0) {
     const int error_number = errno;
-    UriResolution resolution =
-        refused(error_number == ENOENT
-                    ? "names no file (there is no " + quotePath(canonical) + ")"
-                    : "cannot be read: " + std::string(std::strerror(error_number)));
+    UriResolution resolution = refused(
+        error_number == ENOENT ? "names no file (there is no " + quotePath(canonical) + ")"
+                               : "cannot be read: " + std::string(std::strerror(error_number)));
     resolution.missing = error_number == ENOENT || error_number == ENOTDIR;
     return resolution;
   }
@@ -230,64 +230,6 @@ ResourceRead readSceneResource(std::string_view uri, const SceneRoots& roots,
   }
   read.bytes = std::move(file.contents);
   return read;
-}
-
-namespace {
-
-// `limit` characters of the value shown, escapes included; when it is longer, `cut` of them
-// before "...".
-std::string quoteEscaped(std::string_view value, std::size_t limit, std::size_t cut) {
-  static constexpr char kHex[] = "0123456789abcdef";
-  const auto escaped = [](unsigned char c) -> std::string {
-    switch (c) {
-      case '\n':
-        return "\\n";
-      case '\r':
-        return "\\r";
-      case '\t':
-        return "\\t";
-      case '\'':
-        return "\\'";
-      case '\\':
-        return "\\\\";
-      default:
-        if (c < 0x20 || c == 0x7f) return std::string("\\x") + kHex[c >> 4] + kHex[c & 15];
-        return std::string(1, static_cast<char>(c));
-    }
-  };
-  std::string whole;
-  bool fits = true;
-  for (const char c : value) {
-    whole += escaped(static_cast<unsigned char>(c));
-    if (whole.size() > limit) {
-      fits = false;
-      break;
-    }
-  }
-  if (fits) return "'" + whole + "'";
-  std::string shown;
-  std::size_t i = 0;
-  for (; i < value.size(); ++i) {
-    const std::string next = escaped(static_cast<unsigned char>(value[i]));
-    if (shown.size() + next.size() > cut) break;
-    shown += next;
-  }
-  // Not in the middle of a UTF-8 sequence.
-  while (i > 0 && i < value.size() && (static_cast<unsigned char>(value[i]) & 0xC0) == 0x80) {
-    --i;
-    shown.pop_back();
-  }
-  return "'" + shown + "...' (" + std::to_string(value.size()) + " bytes)";
-}
-
-}  // namespace
-
-std::string quoteValue(std::string_view value) { return quoteEscaped(value, 80, 70); }
-
-std::string quotePath(const std::filesystem::path& path) {
-  // PATH_MAX on Linux: a path the system can open is never cut; only one built from a
-  // stranger's uri that no file could have is.
-  return quoteEscaped(path.native(), 4096, 4000);
 }
 
 }  // namespace bulgekit

@@ -81,13 +81,4 @@ struct ResourceRead {
 [[nodiscard]] ResourceRead readSceneResource(std::string_view uri, const SceneRoots& roots,
                                              std::uint64_t max_bytes);
 
-// `value` in single quotes for a diagnostic: at most about 80 characters of it, control
-// characters escaped (\n, \xHH), and when it is longer, the first ~70 then "...' (N bytes)".
-[[nodiscard]] std::string quoteValue(std::string_view value);
-
-// A path in single quotes for a diagnostic, escaped as quoteValue() does but whole: the user
-// must be able to find the file it names however deep its folder is (docs/security.md). Only a
-// path longer than the system's PATH_MAX (4096), which no file can have, is cut.
-[[nodiscard]] std::string quotePath(const std::filesystem::path& path);
-
 }  // namespace bulgekit

@@ -236,7 +236,7 @@ std::optional<Diagnostic> writeObj(const SceneDocument& document,
   try {
     if (auto error = checkDeformed(impl, deformed)) return error;
     const std::string text = formatObj(document, deformed);
-    if (auto error = writeFileAtomically(path, text.data(), text.size())) {
+    if (auto error = writeSceneBytes(path, text.data(), text.size())) {
       Diagnostic d;
       d.message = path.string() + ": " + *error;
       return d;
@@ -492,8 +492,7 @@ MorphTargetsAdded addMorphTargets(SceneDocument& document, std::size_t primitive
 
     std::vector<std::string> names = targetNames(impl, mesh_index, before);
     for (std::size_t t = 0; t < added; ++t) {
-      names.push_back(targets[t].name.empty() ? "target" + std::to_string(before + t)
-                                              : targets[t].name);
+      names.push_back(nameOr(targets[t].name, "target", static_cast<std::int64_t>(before + t)));
     }
     Json extras = objectExtras(impl, "meshes", mesh_index);
     if (!extras.is_object()) extras = Json::object();
@@ -586,8 +585,7 @@ MorphAnimationAdded addMorphWeightAnimation(SceneDocument& document, int mesh_no
       return fail("node " + std::to_string(mesh_node) + " does not exist");
     }
     const auto& node = model.nodes[static_cast<std::size_t>(mesh_node)];
-    const std::string node_name =
-        node.name.empty() ? "node" + std::to_string(mesh_node) : node.name;
+    const std::string node_name = nodeNameIn(model, mesh_node);
     const int targets = morphTargetCount(document, node.mesh);
     if (node.mesh < 0 || targets == 0)
       return fail("node '" + node_name + "' has no mesh with morph targets");

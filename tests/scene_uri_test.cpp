@@ -2,6 +2,7 @@
 // names"): its pure rules on fixed roots, then the same rules on real folders, symbolic links,
 // a FIFO and a device; and the scene file itself, which must be a regular file.
 #include "../src/scene_uri.h"
+#include "../src/quoting.h"
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>
