@@ -1,4 +1,4 @@
-// Reading `bulge_types` against std::from_chars alone (DESIGN §6: the reader
+// Reading `bulge_types` against std::from_chars alone (docs/performance.md: the reader
 // must reach at least half the speed of from_chars over the same numbers).
 //
 // Both benchmarks work on the same generated 50 MB catalogue and report the

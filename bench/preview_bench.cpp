@@ -1,4 +1,4 @@
-// The editor's figure of DESIGN §6: one keypoint moved on a 100k-vertex
+// The editor's figure of docs/performance.md: one keypoint moved on a 100k-vertex
 // preview, new positions in under 16 ms, server side.
 //
 //   BM_PreviewKeypointMoved   PreviewEngine::compute after a keypoint moved:

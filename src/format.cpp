@@ -665,7 +665,7 @@ class Reader {
         std::nullopt, std::nullopt));
   }
 
-  // DESIGN §2: a later duplicate keeps its place and takes the smallest code
+  // docs/format.md, "Duplicates": a later duplicate keeps its place and takes the smallest code
   // above every code read in the file (skipped definitions included), so that
   // no later definition can clash with it; past 2^31 - 1, the smallest code no
   // definition of the file names. Only accepted definitions hold a code: a

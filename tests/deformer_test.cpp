@@ -1,4 +1,4 @@
-// The deformer against DESIGN.md §5, on rigs whose answer is known in closed
+// The deformer against docs/deformer.md, on rigs whose answer is known in closed
 // form, and its kernels and threads against each other.
 #include "bulgekit/deformer.h"
 

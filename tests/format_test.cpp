@@ -1,4 +1,4 @@
-// The bulge_types reader and writer (DESIGN §2): the corpus under
+// The bulge_types reader and writer (docs/format.md): the corpus under
 // tests/data/format, the writer's canonical form, and the JSON listing.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// The shape math of DESIGN.md §5: monotone cubics in p, smoothstep around the bone.
+// The shape math of docs/deformer.md: monotone cubics in p, smoothstep around the bone.
 #include "bulgekit/profile.h"
 
 #include <gtest/gtest.h>
@@ -16,7 +16,7 @@ Section sectionOf(int angle, std::vector<Keypoint> keypoints) {
   return {angle, std::move(keypoints)};
 }
 
-// The default catalogue's "Generic" (DESIGN.md §2).
+// The default catalogue's "Generic" (docs/catalogue.md, "5 Generic").
 Definition generic() {
   return {"Generic",
           5,

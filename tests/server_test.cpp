@@ -1055,7 +1055,7 @@ TEST_F(ServerTest, PreviewFallsBackToTheDemoArm) {
       200);
 }
 
-// The editor's budget (DESIGN §6): one keypoint moved at 100k vertices. Timed
+// The editor's budget (docs/performance.md): one keypoint moved at 100k vertices. Timed
 // figures belong to benchmarks, so this records the time and checks only that
 // the binding is reused and redone when it must be.
 TEST(PreviewEngine, RebindsOnlyWhenTheDefinitionChanges) {

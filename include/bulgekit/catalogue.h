@@ -3,7 +3,7 @@
 // A catalogue is what one `bulge_types` file holds: an ordered list of bulge
 // definitions. A definition has a name, a unique code and one or more sections;
 // a section is the profile of the bulge at one angle around the bone, made of
-// two or more keypoints `p x y`. The rules (DESIGN.md §2) are checked here, in
+// two or more keypoints `p x y`. The rules (docs/format.md) are checked here, in
 // one place, by the reader and by every editing command alike.
 #pragma once
 

@@ -4,7 +4,7 @@
 // (bulgekit/deformer.h): it binds every skinned primitive of a scene once, then
 // deforms the whole character at any time of any animation, or bakes its
 // bulges into glTF morph targets with animated weights so that any viewer plays
-// them with the skeleton animation (DESIGN §5).
+// them with the skeleton animation (docs/baking.md).
 #pragma once
 
 #include <cstddef>

@@ -1,9 +1,13 @@
 // bulgekit/editing.h: changing a catalogue, one checked edit at a time.
 //
 // Pure functions on a Catalogue value: no files, no scenes, no locks. The CLI
-// (`bulge add`, `rename`, `recode`, `section`, `keypoint`, `rm`) and the browser
-// server both call them inside editCatalogue() (bulgekit/project.h), which adds
-// the lock and the safe save. Every edit is checked by the rules of
+// (`bulge add`, `rename`, `recode`, `section`, `keypoint`, `rm`) calls them, and
+// the browser server (src/server.cpp) those of creating, updating, renaming,
+// recoding and deleting a bulge (appendDefinition, replaceDefinition,
+// renameDefinition, recodeDefinition, removeDefinition), both inside
+// editCatalogue() (bulgekit/project.h), which adds the lock and the safe save,
+// or, for a recode that rewrites scenes too, inside editProject()
+// (bulgekit/journal.h). Every edit is checked by the rules of
 // bulgekit/catalogue.h, the same the reader applies, and is all or nothing: an
 // edit that would break a rule leaves the catalogue exactly as it was and says
 // which rule. Skipped definitions (Catalogue::skipped) keep their place among

@@ -1,8 +1,8 @@
 // bulgekit/format.h: reading and writing the `bulge_types` text format.
 //
 // This layer works on text and knows nothing of files: callers read the bytes
-// and hand them over. The grammar, the recovery rules and the canonical form are
-// DESIGN.md §2; the rules a rigger meets are in docs/format.md.
+// and hand them over. The grammar, the recovery rules, the canonical form and
+// every message are in docs/format.md.
 #pragma once
 
 #include <string>
@@ -20,7 +20,7 @@ struct ReadResult {
   [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
-// Reads a whole `bulge_types` text (DESIGN §2, docs/format.md). Never throws
+// Reads a whole `bulge_types` text (docs/format.md). Never throws
 // and never stops early: a definition with any fault is skipped whole and kept
 // verbatim in catalogue.skipped, with exactly one error diagnostic for its
 // first fault; reading resumes at the next `bulge:`. A code already held by an

@@ -1,4 +1,4 @@
-// bulgekit/profile.h: the shape of a bulge, as numbers (DESIGN.md §5).
+// bulgekit/profile.h: the shape of a bulge, as numbers (docs/deformer.md).
 //
 // A section's keypoints `p x y` become two curves of p: along(p), the offset
 // along the bone (the interpolated x - p), and out(p), the offset away from it

@@ -1,6 +1,6 @@
 // bulgekit/references.h: which scenes use which bulge codes.
 //
-// A joint stores only a code (DESIGN §3), so every change to a definition
+// A joint stores only a code (docs/words.md), so every change to a definition
 // reaches every scene whose joints reference it, and a delete can break scenes
 // saved long ago. This layer scans a project's wire/ folder for those
 // references; the CLI and the server use it to warn before a change.

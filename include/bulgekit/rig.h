@@ -19,7 +19,8 @@ using Mat4 = std::array<double, 16>;  // column-major: element (row r, column c)
 
 inline constexpr Mat4 kIdentity = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
 
-// What a joint stores about its bulge (DESIGN.md §4): the code, never the shape.
+// What a joint stores about its bulge (docs/scenes.md, "Joint attributes"): the code, never the
+// shape.
 struct BulgeAttributes {
   std::int32_t code = 0;
   double factor = 1.0;  // gain on the whole bulge

@@ -1,4 +1,4 @@
-// bulgekit/scene.h: glTF 2.0 scenes in and out (DESIGN.md §4, §9).
+// bulgekit/scene.h: glTF 2.0 scenes in and out (docs/scenes.md; OBJ output: docs/baking.md).
 //
 // The scene layer reads a .gltf or .glb file into a SceneDocument, hands the
 // deformer plain values (SkinnedMesh, Skeleton, Pose from bulgekit/rig.h),
@@ -170,7 +170,7 @@ struct AnimationInfo {
                                                  int animation, double time);
 
 // ---------------------------------------------------------------------------
-// Joint attributes (DESIGN.md §4): flat keys in the joint node's `extras`:
+// Joint attributes (docs/scenes.md, "Joint attributes"): flat keys in the joint node's `extras`:
 // bulge_code (integer), bulge_factor (number), bulge_angle (number, degrees),
 // bulge_mirror (boolean), bulge_driver (string).
 

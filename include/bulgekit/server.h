@@ -100,7 +100,7 @@ struct PreviewMesh {
 
 // Deformed positions for definitions being edited, with the binding cached so
 // that moving one keypoint rebinds only the preview's bulged joints of the
-// meshes and redoes one frame (DESIGN §6: under 16 ms for 100k vertices). One
+// meshes and redoes one frame (docs/performance.md: under 16 ms for 100k vertices). One
 // engine serves one code's preview; calls are serialised by the caller.
 class PreviewEngine {
  public:

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Saves never lose data (DESIGN §3), through the CLI: a read-only folder, a
+# Saves never lose data (docs/projects.md, "Saving: never losing data"), through the CLI: a read-only folder, a
 # write that fails halfway (the project layer's BULGEKIT_FAULT hook, see
 # docs/projects.md) after which the old file and its .bak are intact, a
 # failed flush, a stale temporary file left by a killed save, and a file

@@ -1,4 +1,4 @@
-// The 100k-vertex rig of the editor's preview figure (DESIGN §6): shared by
+// The 100k-vertex rig of the editor's preview figure (docs/performance.md): shared by
 // server_test's PreviewEngine test and bench/preview_bench.cpp, so that the
 // test and the benchmark measure the same thing. Header-only.
 #pragma once

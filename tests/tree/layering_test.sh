@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The layers of DESIGN §8 look only down: the format and the deformer math
+# The layers of docs/house-style.md ("Layers") look only down: the format and the deformer math
 # include nothing of files, glTF, HTTP or pictures, and no library header
 # includes the CLI. This test fails on the first include that looks up.
 set -euo pipefail

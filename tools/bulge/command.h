@@ -16,7 +16,7 @@
 
 namespace bulge {
 
-// Exit codes (DESIGN §9): success, faulty input (a skipped definition, a
+// Exit codes (docs/house-style.md, "Commands"): success, faulty input (a skipped definition, a
 // refused edit), usage or I/O error.
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitFaulty = 1;

@@ -1,7 +1,7 @@
 // Shared by the commands that change a catalogue (add, rename, recode,
 // section, keypoint, rm, merge, copy) and by refs: finding the catalogue and
-// the scenes that reference it, the confirmation rules of DESIGN §3, and one
-// editing transaction with its messages. docs/editing.md describes the rules.
+// the scenes that reference it, the confirmation rules of docs/editing.md ("Confirmations"), and
+// one editing transaction with its messages. docs/editing.md describes the rules.
 #pragma once
 
 #include <cstdint>
@@ -62,7 +62,7 @@ bulgekit::ReferenceScan scanTargetReferences(const EditTarget& target);
 // error printed) when it cannot be read.
 std::optional<bulgekit::ReadResult> peekCatalogue(const EditTarget& target);
 
-// The confirmation rule of DESIGN §3 for a change to definitions that scenes
+// The confirmation rule (docs/editing.md, "Confirmations") for a change to definitions that scenes
 // reference: lists the scenes and joints, then goes ahead with --yes; on a
 // terminal (stdin and stderr both) asks y/N, default no; without a terminal
 // refuses, saying to pass --yes. `change` says what will happen ("remove bulge
