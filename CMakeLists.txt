@@ -97,6 +97,7 @@ set(BULGEKIT_FORMAT_SOURCES
   src/posix_file.cpp
   src/profile.cpp
   src/project.cpp
+  src/quoting.cpp
   src/thread_pool.cpp
 )
 set(BULGEKIT_DEFORMER_SOURCES
@@ -117,14 +118,25 @@ set(BULGEKIT_SCENE_SOURCES
   src/bake_runtime.cpp
   src/character.cpp
   src/journal.cpp
+  src/journal_files.cpp
+  src/journal_record.cpp
+  src/journal_recovery.cpp
   src/merge.cpp
   src/provenance.cpp
   src/rebake.cpp
   src/references.cpp
   src/scene.cpp
+  src/scene_accessor.cpp
   src/scene_animation.cpp
+  src/scene_bulge.cpp
+  src/scene_check.cpp
   src/scene_demo.cpp
+  src/scene_file_access.cpp
+  src/scene_json.cpp
+  src/scene_precheck.cpp
+  src/scene_primitive.cpp
   src/scene_save.cpp
+  src/scene_skins.cpp
   src/scene_uri.cpp
   src/scene_weights.cpp
   src/scene_write.cpp
