@@ -1,6 +1,8 @@
 // The bake's runtime record (docs/runtime.md).
 #include "bake_runtime.h"
 
+#include <charconv>
+#include <cmath>
 #include <utility>
 
 #include "scene_impl.h"
@@ -9,9 +11,22 @@ namespace bulgekit {
 
 namespace {
 
+// A bind-space number at the precision the scene holds it in: inverse bind matrices are float32
+// accessors, so the shortest decimal that reads back as the same float32 says all there is, in
+// about half the characters of a widened double's 17 digits (docs/runtime.md, "Numbers").
+double asStoredFloat(double value) {
+  const float narrow = static_cast<float>(value);
+  if (!std::isfinite(narrow)) return value;
+  char text[32];
+  const auto written = std::to_chars(text, text + sizeof text, narrow);
+  double shortest = value;
+  std::from_chars(text, written.ptr, shortest);
+  return shortest;
+}
+
 Json matrixJson(const Mat4& m) {
   Json out = Json::array();
-  for (double v : m) out.push_back(v);
+  for (double v : m) out.push_back(asStoredFloat(v));
   return out;
 }
 
@@ -32,7 +47,9 @@ Json targetJson(const RuntimeTarget& t) {
   out["skin"] = t.skin;
   out["driver_inverse_bind"] = matrixJson(t.driver_inverse_bind);
   out["parent_inverse_bind"] = t.parent_inverse_bind ? matrixJson(*t.parent_inverse_bind) : Json();
-  out["axis"] = t.axis ? Json::array({(*t.axis)[0], (*t.axis)[1], (*t.axis)[2]}) : Json();
+  out["axis"] = t.axis ? Json::array({asStoredFloat((*t.axis)[0]), asStoredFloat((*t.axis)[1]),
+                                      asStoredFloat((*t.axis)[2])})
+                       : Json();
   out["factor"] = t.factor;
   out["angle"] = t.angle;
   out["scale"] = t.scale;

@@ -9,6 +9,7 @@
 
 #include "bulgekit/format.h"
 #include "posix_file.h"
+#include "quoting.h"
 #include "scene_impl.h"
 #include "scene_uri.h"
 

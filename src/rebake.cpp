@@ -14,6 +14,7 @@
 #include "bulgekit/references.h"
 #include "posix_file.h"
 #include "provenance.h"
+#include "quoting.h"
 #include "scene_uri.h"
 
 namespace bulgekit {
