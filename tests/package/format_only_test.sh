@@ -12,11 +12,16 @@ expected=$(grep -c '^bulge:' "$SOURCE_DIR/data/bulge_types")
 out=$("$build/format_only") || fail "format_only failed: $out"
 [ "$out" = "$expected definitions" ] || fail "format_only printed '$out', not '$expected definitions'"
 
-link_line() { cat "$build/CMakeFiles/$1.dir/link.txt"; }
+# Each listing is taken whole before it is searched: `ldd … | grep -q` under pipefail fails
+# when grep stops reading early and ldd dies of SIGPIPE (as it did in CI).
+format_link=$(cat "$build/CMakeFiles/format_only.dir/link.txt")
+control_link=$(cat "$build/CMakeFiles/pictures_control.dir/link.txt")
+format_loads=$(ldd "$build/format_only")
+control_loads=$(ldd "$build/pictures_control")
 heavy='cairo|httplib|tinygltf|assimp'
-link_line format_only | grep -q 'libbulgekit_format\.a' || fail "format_only does not link bulgekit_format: $(link_line format_only)"
-if link_line format_only | grep -Eo "[^ ]*($heavy)[^ ]*"; then fail "format_only links the libraries above"; fi
-if ldd "$build/format_only" | grep -E "$heavy"; then fail "format_only loads the libraries above"; fi
-link_line pictures_control | grep -q cairo || fail "the control's link line has no cairo: the check above sees nothing"
-ldd "$build/pictures_control" | grep -q libcairo || fail "the control does not load cairo"
+grep -q 'libbulgekit_format\.a' <<<"$format_link" || fail "format_only does not link bulgekit_format: $format_link"
+if grep -Eo "[^ ]*($heavy)[^ ]*" <<<"$format_link"; then fail "format_only links the libraries above"; fi
+if grep -E "$heavy" <<<"$format_loads"; then fail "format_only loads the libraries above"; fi
+grep -q cairo <<<"$control_link" || fail "the control's link line has no cairo: the check above sees nothing"
+grep -q libcairo <<<"$control_loads" || fail "the control does not load cairo: $control_loads"
 echo "package: bulgekit::format links none of $heavy"
