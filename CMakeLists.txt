@@ -145,6 +145,8 @@ set(BULGEKIT_PICTURES_SOURCES
   src/demo.cpp
   src/plot.cpp
   src/render.cpp
+  src/render_compare.cpp
+  src/render_raster.cpp
   src/scene_render.cpp
 )
 set(BULGEKIT_SERVER_SOURCES

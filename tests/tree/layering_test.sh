@@ -50,6 +50,7 @@ declare -A header_layer=(
   [picture_common.h]=pictures
   [plot.h]=pictures
   [render.h]=pictures
+  [render_internal.h]=pictures
   [scene_render.h]=pictures
   [server.h]=server
   [server_api.h]=server
