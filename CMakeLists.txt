@@ -144,6 +144,7 @@ set(BULGEKIT_SCENE_SOURCES
 set(BULGEKIT_PICTURES_SOURCES
   src/demo.cpp
   src/plot.cpp
+  src/plot_draw.cpp
   src/render.cpp
   src/render_compare.cpp
   src/render_raster.cpp

@@ -49,6 +49,7 @@ declare -A header_layer=(
   [demo.h]=pictures
   [picture_common.h]=pictures
   [plot.h]=pictures
+  [plot_internal.h]=pictures
   [render.h]=pictures
   [render_internal.h]=pictures
   [scene_render.h]=pictures
