@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <string_view>
 
+#include "../src/quoting.h"
 #include "../src/scene_uri.h"
 
 namespace {
