@@ -93,6 +93,8 @@ set(BULGEKIT_FORMAT_SOURCES
   src/file_io.cpp
   src/format.cpp
   src/format_splice.cpp
+  src/format_messages.cpp
+  src/format_write.cpp
   src/linear_algebra.cpp
   src/posix_file.cpp
   src/profile.cpp

@@ -1,223 +1,25 @@
+// readCatalogue(): the reader of the catalogue format (bulgekit/format.h, docs/format.md).
 #include "bulgekit/format.h"
 
 #include <algorithm>
 #include <array>
-#include <bit>
-#include <charconv>
-#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
 #include <utility>
-
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
+#include <vector>
 
 #include <fmt/format.h>
 
 #include "bulgekit/embedded.h"
+#include "format_reader.h"
 
 namespace bulgekit {
 
 namespace {
-
-constexpr std::string_view kBulgeKeyword = "bulge:";
-constexpr std::string_view kCodeKeyword = "code:";
-constexpr std::string_view kAngleKeyword = "angle:";
-constexpr std::string_view kUtf8Bom = "\xEF\xBB\xBF";
-
-// One lookup per byte in the scanning loops: 1 for the blanks, 2 for the line break.
-constexpr std::array<unsigned char, 256> kSpaceClass = [] {
-  std::array<unsigned char, 256> table{};
-  table[' '] = 1;
-  table['\t'] = 1;
-  table['\r'] = 1;  // a lone CR separates tokens but does not start a line
-  table['\n'] = 2;
-  return table;
-}();
-
-// Bytes that start no token std::from_chars would take as a double: every
-// letter but those that begin "nan" and "inf", whatever their case.
-constexpr std::array<bool, 256> kNotANumberStart = [] {
-  std::array<bool, 256> table{};
-  for (int c = 'a'; c <= 'z'; ++c) {
-    const bool starts_special = c == 'n' || c == 'i';
-    table[c] = !starts_special;
-    table[c - 'a' + 'A'] = !starts_special;
-  }
-  table['"'] = true;
-  return table;
-}();
-
-bool isSpace(char c) {
-  return kSpaceClass[static_cast<unsigned char>(c)] != 0;
-}
-
-// Moves `pos` past blanks and line breaks, counting the lines it starts.
-inline void skipBlanks(std::string_view text, std::size_t& pos, std::size_t& line_start,
-                       std::int64_t& line) {
-  while (pos < text.size()) {
-    const unsigned char kind = kSpaceClass[static_cast<unsigned char>(text[pos])];
-    if (kind == 0) break;
-    ++pos;
-    if (kind == 2) {
-      ++line;
-      line_start = pos;
-    }
-  }
-}
-
-// The first blank or line break at or after `from`, or `size`. Sixteen bytes
-// at a time where they can be read (SSE2 is part of x86-64 itself).
-std::size_t tokenEnd(const char* data, std::size_t size, std::size_t from) {
-  std::size_t end = from;
-#if defined(__SSE2__)
-  const __m128i blank = _mm_set1_epi8(' ');
-  const __m128i tab = _mm_set1_epi8('\t');
-  const __m128i cr = _mm_set1_epi8('\r');
-  const __m128i lf = _mm_set1_epi8('\n');
-  while (end + 16 <= size) {
-    const __m128i bytes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(data + end));
-    const __m128i spaces =
-        _mm_or_si128(_mm_or_si128(_mm_cmpeq_epi8(bytes, blank), _mm_cmpeq_epi8(bytes, tab)),
-                     _mm_or_si128(_mm_cmpeq_epi8(bytes, cr), _mm_cmpeq_epi8(bytes, lf)));
-    const auto mask = static_cast<unsigned>(_mm_movemask_epi8(spaces));
-    if (mask != 0) return end + static_cast<std::size_t>(std::countr_zero(mask));
-    end += 16;
-  }
-#endif
-  while (end < size && !isSpace(data[end])) ++end;
-  return end;
-}
-
-// The keypoint number at `pos`: a token that std::from_chars reads whole, to
-// a finite value. On success `pos` moves to the token's end; on failure
-// nothing moves, and the slow path says why. A byte that starts no number (a
-// keyword: the usual end of a section) costs no conversion attempt, and the
-// token's end is found apart from the conversion, so that the next token's
-// place does not wait for this one's value.
-inline bool readWholeNumber(std::string_view text, std::size_t& pos, double& value) {
-  if (pos == text.size() || kNotANumberStart[static_cast<unsigned char>(text[pos])]) return false;
-  const std::size_t end = tokenEnd(text.data(), text.size(), pos);
-  const auto [ptr, ec] = std::from_chars(text.data() + pos, text.data() + end, value);
-  if (ec != std::errc() || ptr != text.data() + end || !std::isfinite(value)) return false;
-  pos = end;
-  return true;
-}
-
-// The rule for a keypoint's p: it does not decrease, and stays within [0, 1]
-// (the first p's bound is 0). Written so that a NaN never passes.
-inline bool pFollows(double p, double previous_p) {
-  return p >= previous_p && p <= 1.0;
-}
-
-// Where a token starts. The column is derived on demand, as only diagnostics need it.
-struct Place {
-  std::size_t offset = 0;
-  std::size_t line_start = 0;
-  std::int64_t line = 1;
-};
-
-struct Token {
-  std::string_view text;  // empty only at the end of the text
-  Place at;
-  bool quoted = false;        // began with a double quote
-  bool unterminated = false;  // a quote with no closing quote on its line
-
-  [[nodiscard]] bool atEnd() const { return text.empty(); }
-  [[nodiscard]] bool is(std::string_view keyword) const { return !quoted && text == keyword; }
-  [[nodiscard]] std::size_t end() const { return at.offset + text.size(); }
-};
-
-// A value quoted in a message shows at most kShownBytes of it and at most
-// kQuotedCharacters characters, escapes included (docs/format.md, "Diagnostics"), then "...".
-constexpr std::size_t kShownBytes = 40;
-constexpr std::size_t kQuotedCharacters = 80;
-
-// A token or byte shown in a message: cut short so that a stray megabyte stays
-// readable, and bytes outside printable ASCII escaped so that the message is
-// plain ASCII whatever the file held. The escapes count toward the limit.
-std::string showText(std::string_view text) {
-  std::string out = "'";
-  std::size_t i = 0;
-  for (; i < text.size() && i < kShownBytes; ++i) {
-    const auto byte = static_cast<unsigned char>(text[i]);
-    const std::size_t width = byte >= 32 && byte <= 126 ? 1 : 4;
-    if (out.size() - 1 + width > kQuotedCharacters) break;
-    if (width == 1) {
-      out += static_cast<char>(byte);
-    } else {
-      out += fmt::format("\\x{:02X}", byte);
-    }
-  }
-  if (i < text.size()) out += "...";
-  out += '\'';
-  return out;
-}
-
-// A run of digits shown in a message, cut short like showText() but unquoted.
-std::string shortened(std::string_view digits) {
-  if (digits.size() <= kShownBytes) return std::string(digits);
-  return std::string(digits.substr(0, kShownBytes)) + "...";
-}
-
-// An accepted name (printable ASCII, up to kMaxNameLength) shown in a message.
-std::string shownName(std::string_view name) {
-  if (name.size() <= kQuotedCharacters) return std::string(name);
-  return std::string(name.substr(0, kQuotedCharacters - 3)) + "...";
-}
-
-// Warnings of one kind reported in full; the rest are counted in one summary.
-constexpr std::size_t kWarningsOfAKind = 100;
-
-std::string describeFound(const Token& token) {
-  if (token.atEnd()) return "the end of the file";
-  return showText(token.text);
-}
-
-bool isHexadecimal(std::string_view text) {
-  if (!text.empty() && text.front() == '-') text.remove_prefix(1);
-  return text.size() >= 2 && text[0] == '0' && (text[1] == 'x' || text[1] == 'X');
-}
-
-// A token that is meant as a number, right or wrong: it starts like one, or it
-// is one of the spellings (nan, inf, infinity) that from_chars accepts.
-bool looksNumeric(const Token& token) {
-  if (token.atEnd() || token.quoted) return false;
-  const char c = token.text.front();
-  if ((c >= '0' && c <= '9') || c == '-' || c == '+' || c == '.') return true;
-  double value = 0;
-  const char* end = token.text.data() + token.text.size();
-  const auto [ptr, ec] = std::from_chars(token.text.data(), end, value);
-  return ec == std::errc() && ptr == end;
-}
-
-struct Fault {
-  Place at;
-  std::string message;
-};
-
-// What the duplicate passes need of an accepted definition, kept small as
-// there is one per definition of the file.
-struct AcceptedDefinition {
-  std::size_t name_offset = 0;
-  std::size_t code_offset = 0;
-  std::int64_t name_line = 0;
-  std::int64_t code_line = 0;
-};
-
-// A code and the index of its definition, sorted to find duplicate codes
-// (only when the codes of the file are not ascending, which rules them out).
-struct KeyedIndex {
-  std::uint64_t key = 0;
-  std::uint32_t index = 0;
-  bool operator<(const KeyedIndex& other) const {
-    return key != other.key ? key < other.key : index < other.index;
-  }
-};
-
-constexpr std::uint32_t kEmptySlot = std::numeric_limits<std::uint32_t>::max();
 
 class Reader {
  public:
@@ -754,51 +556,6 @@ class Reader {
   std::vector<int> angles_;
 };
 
-void appendInteger(std::string& out, std::int64_t value) {
-  char buffer[24];
-  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
-  out.append(buffer, result.ptr);
-}
-
-void appendNumber(std::string& out, double value) {
-  // Large enough for the fixed form of the largest double: 309 digits, a sign and the fraction.
-  char buffer[400];
-  const auto fixed =
-      std::to_chars(buffer, buffer + sizeof buffer, value, std::chars_format::fixed, 6);
-  double back = 0;
-  const auto [ptr, ec] = std::from_chars(buffer, fixed.ptr, back);
-  if (fixed.ec == std::errc() && ec == std::errc() && back == value &&
-      std::signbit(back) == std::signbit(value)) {
-    out.append(buffer, fixed.ptr);
-    return;
-  }
-  const auto shortest = std::to_chars(buffer, buffer + sizeof buffer, value);
-  out.append(buffer, shortest.ptr);
-}
-
-void appendDefinition(std::string& out, const Definition& definition) {
-  out += "bulge: \"";
-  out += definition.name;
-  out += "\" code: ";
-  appendInteger(out, definition.code);
-  out += '\n';
-  for (std::size_t s = 0; s < definition.sections.size(); ++s) {
-    const Section& section = definition.sections[s];
-    if (s > 0) out += '\n';
-    out += "angle: ";
-    appendInteger(out, section.angle);
-    out += '\n';
-    for (const Keypoint& k : section.keypoints) {
-      appendNumber(out, k.p);
-      out += ' ';
-      appendNumber(out, k.x);
-      out += ' ';
-      appendNumber(out, k.y);
-      out += '\n';
-    }
-  }
-}
-
 }  // namespace
 
 ReadResult readCatalogue(std::string_view text) {
@@ -809,45 +566,6 @@ ReadResult readCatalogue(std::shared_ptr<const std::string> text) {
   if (!text) text = std::make_shared<const std::string>();
   const std::string_view view = *text;
   return Reader(view, std::move(text)).run();
-}
-
-std::string formatNumber(double value) {
-  std::string out;
-  appendNumber(out, value);
-  return out;
-}
-
-std::string writeDefinition(const Definition& definition) {
-  std::string out;
-  appendDefinition(out, definition);
-  return out;
-}
-
-std::string writeCatalogue(const Catalogue& catalogue) {
-  std::string out;
-  auto separate = [&out] {
-    if (!out.empty()) out += '\n';
-  };
-  std::size_t next_skipped = 0;
-  auto flushSkipped = [&](std::size_t up_to_index) {
-    while (next_skipped < catalogue.skipped.size() &&
-           catalogue.skipped[next_skipped].before <= up_to_index) {
-      separate();
-      out += catalogue.skipped[next_skipped].text;
-      out += '\n';
-      ++next_skipped;
-    }
-  };
-  for (std::size_t i = 0; i < catalogue.definitions.size(); ++i) {
-    flushSkipped(i);
-    separate();
-    appendDefinition(out, catalogue.definitions[i]);
-  }
-  flushSkipped(std::numeric_limits<std::size_t>::max());
-  // A skipped text that begins with the bytes of a BOM would lose them as one
-  // on the next read; a BOM in front keeps them.
-  if (out.starts_with(kUtf8Bom)) out.insert(0, kUtf8Bom);
-  return out;
 }
 
 std::string_view defaultCatalogueText() {

@@ -19,6 +19,7 @@ declare -A header_layer=(
   [editing.h]=format
   [embedded.h]=format
   [format.h]=format
+  [format_reader.h]=format
   [profile.h]=format
   [rig.h]=format
   [thread_pool.h]=format
