@@ -99,6 +99,7 @@ set(BULGEKIT_FORMAT_SOURCES
   src/posix_file.cpp
   src/profile.cpp
   src/project.cpp
+  src/project_errlog.cpp
   src/quoting.cpp
   src/thread_pool.cpp
 )

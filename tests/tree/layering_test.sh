@@ -33,6 +33,7 @@ declare -A header_layer=(
   [file_io.h]=files
   [posix_file.h]=files
   [project.h]=files
+  [project_files.h]=files
   [quoting.h]=files
   [bake_runtime.h]=scene
   [character.h]=scene
