@@ -143,6 +143,7 @@ set(BULGEKIT_SCENE_SOURCES
   src/scene_uri.cpp
   src/scene_weights.cpp
   src/scene_write.cpp
+  src/scene_deformed.cpp
 )
 set(BULGEKIT_PICTURES_SOURCES
   src/demo.cpp

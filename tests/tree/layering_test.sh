@@ -48,6 +48,7 @@ declare -A header_layer=(
   [scene_impl.h]=scene
   [scene_read.h]=scene
   [scene_uri.h]=scene
+  [scene_write.h]=scene
   [demo.h]=pictures
   [picture_common.h]=pictures
   [plot.h]=pictures
