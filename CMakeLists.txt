@@ -93,10 +93,13 @@ set(BULGEKIT_FORMAT_SOURCES
   src/file_io.cpp
   src/format.cpp
   src/format_splice.cpp
+  src/format_messages.cpp
+  src/format_write.cpp
   src/linear_algebra.cpp
   src/posix_file.cpp
   src/profile.cpp
   src/project.cpp
+  src/project_errlog.cpp
   src/quoting.cpp
   src/thread_pool.cpp
 )
@@ -140,6 +143,7 @@ set(BULGEKIT_SCENE_SOURCES
   src/scene_uri.cpp
   src/scene_weights.cpp
   src/scene_write.cpp
+  src/scene_deformed.cpp
 )
 set(BULGEKIT_PICTURES_SOURCES
   src/demo.cpp
