@@ -15,7 +15,7 @@ namespace {
 class AnimationBuilder {
  public:
   AnimationBuilder(const BuildInput& input, const std::map<std::string, int>& by_name,
-                   SceneDocument::Impl& impl, ImportResult& result)
+                   SceneImpl& impl, ImportResult& result)
       : in_(input), scene_(*input.scene), result_(result), impl_(impl), by_name_(by_name) {}
 
   template <typename Key, typename Value>
@@ -128,14 +128,14 @@ class AnimationBuilder {
   const BuildInput& in_;
   const aiScene& scene_;
   ImportResult& result_;
-  SceneDocument::Impl& impl_;
+  SceneImpl& impl_;
   const std::map<std::string, int>& by_name_;
 };
 
 }  // namespace
 
 void addImportedAnimations(const BuildInput& input, const std::map<std::string, int>& node_by_name,
-                           SceneDocument::Impl& impl, ImportResult& result) {
+                           SceneImpl& impl, ImportResult& result) {
   AnimationBuilder(input, node_by_name, impl, result).addAnimations();
 }
 

@@ -50,7 +50,7 @@ struct SkinGroup {
 
 class Builder {
  public:
-  Builder(const BuildInput& input, ImportResult& result, SceneDocument::Impl& impl)
+  Builder(const BuildInput& input, ImportResult& result, SceneImpl& impl)
       : in_(input), scene_(*input.scene), result_(result), impl_(impl) {}
 
   void run() {
@@ -487,7 +487,7 @@ class Builder {
   const BuildInput& in_;
   const aiScene& scene_;
   ImportResult& result_;
-  SceneDocument::Impl& impl_;
+  SceneImpl& impl_;
   std::vector<const aiNode*> ai_nodes_;  // per glTF node read from the tree
   std::vector<Mat4> locals_;
   std::vector<Mat4> globals_;

@@ -29,13 +29,13 @@ void buildDocument(const BuildInput& input, ImportResult& result);
 
 // Every material (and its first base-colour texture) appended to the model, in
 // assimp's order; returns the materials that have a texture (import_materials.cpp).
-[[nodiscard]] std::set<int> addImportedMaterials(const BuildInput& input, SceneDocument::Impl& impl,
+[[nodiscard]] std::set<int> addImportedMaterials(const BuildInput& input, SceneImpl& impl,
                                                  ImportResult& result);
 
 // Every node animation appended to the model; `node_by_name` maps a node name
 // to its glTF node (import_animation.cpp).
 void addImportedAnimations(const BuildInput& input, const std::map<std::string, int>& node_by_name,
-                           SceneDocument::Impl& impl, ImportResult& result);
+                           SceneImpl& impl, ImportResult& result);
 
 // "NAME: MESSAGE" as a warning; assimp's name, else FALLBACK<index>.
 [[nodiscard]] Diagnostic importWarning(const std::string& name, std::string message);

@@ -29,7 +29,7 @@ bool isJpeg(const std::vector<std::uint8_t>& b) {
 
 class MaterialBuilder {
  public:
-  MaterialBuilder(const BuildInput& input, SceneDocument::Impl& impl, ImportResult& result)
+  MaterialBuilder(const BuildInput& input, SceneImpl& impl, ImportResult& result)
       : in_(input), scene_(*input.scene), result_(result), impl_(impl) {}
 
   std::set<int> addMaterials() {
@@ -134,15 +134,14 @@ class MaterialBuilder {
   const BuildInput& in_;
   const aiScene& scene_;
   ImportResult& result_;
-  SceneDocument::Impl& impl_;
+  SceneImpl& impl_;
   std::map<std::string, int> textures_;
   std::set<int> textured_materials_;
 };
 
 }  // namespace
 
-std::set<int> addImportedMaterials(const BuildInput& input, SceneDocument::Impl& impl,
-                                   ImportResult& result) {
+std::set<int> addImportedMaterials(const BuildInput& input, SceneImpl& impl, ImportResult& result) {
   return MaterialBuilder(input, impl, result).addMaterials();
 }
 

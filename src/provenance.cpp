@@ -160,7 +160,7 @@ SceneForBake loadSceneForBake(const std::filesystem::path& path) {
 
   SceneContent content;
   content.sha256 = sha256Hex(text);
-  const SceneDocument::Impl& impl = SceneAccess::get(*result.load.document);
+  const SceneImpl& impl = SceneAccess::get(*result.load.document);
   for (std::size_t i = 0; i < impl.buffer_origin.size() && i < impl.model.buffers.size(); ++i) {
     if (impl.buffer_origin[i] != BufferOrigin::kExternal || i >= impl.buffer_uri.size()) continue;
     const std::vector<unsigned char>& data = impl.model.buffers[i].data;
@@ -311,7 +311,7 @@ ProvenanceRead parseProvenanceJson(std::string_view text) {
 
 std::optional<Diagnostic> stampProvenance(SceneDocument& document,
                                           const BakeProvenance& provenance) {
-  SceneDocument::Impl& impl = SceneAccess::get(document);
+  SceneImpl& impl = SceneAccess::get(document);
   Json record = Json::parse(provenanceToJson(provenance).dump());
   Json extras = Json::object();
   if (impl.source.is_object() && impl.source.contains("asset") &&

@@ -50,14 +50,14 @@ std::uint32_t readU32(const std::uint8_t* p) {
 
 }  // namespace
 
-Diagnostic sceneError(const SceneDocument::Impl& impl, std::string message) {
+Diagnostic sceneError(const SceneImpl& impl, std::string message) {
   Diagnostic d;
   d.severity = Severity::kError;
   d.message = impl.name + ": " + std::move(message);
   return d;
 }
 
-Diagnostic sceneWarning(const SceneDocument::Impl& impl, std::string message) {
+Diagnostic sceneWarning(const SceneImpl& impl, std::string message) {
   Diagnostic d = sceneError(impl, std::move(message));
   d.severity = Severity::kWarning;
   return d;

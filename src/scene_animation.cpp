@@ -48,7 +48,7 @@ std::array<double, 4> slerp(std::array<double, 4> a, std::array<double, 4> b, do
 
 }  // namespace
 
-void decodeRestPose(SceneDocument::Impl& impl) {
+void decodeRestPose(SceneImpl& impl) {
   const auto& nodes = impl.model.nodes;
   impl.rest.assign(nodes.size(), NodeRest{});
   for (std::size_t i = 0; i < nodes.size(); ++i) {
@@ -70,7 +70,7 @@ void decodeRestPose(SceneDocument::Impl& impl) {
   }
 }
 
-bool decodeAnimations(SceneDocument::Impl& impl, std::vector<Diagnostic>& diagnostics) {
+bool decodeAnimations(SceneImpl& impl, std::vector<Diagnostic>& diagnostics) {
   const auto& model = impl.model;
   impl.animations.clear();
   bool ok = true;
@@ -276,7 +276,7 @@ std::vector<double> sampleChannel(const DecodedSampler& sampler, double time, bo
   return out;
 }
 
-std::vector<NodeRest> evaluateNodes(const SceneDocument::Impl& impl, int animation, double time) {
+std::vector<NodeRest> evaluateNodes(const SceneImpl& impl, int animation, double time) {
   std::vector<NodeRest> nodes = impl.rest;
   if (animation < 0 || static_cast<std::size_t>(animation) >= impl.animations.size()) return nodes;
   const auto& decoded = impl.animations[static_cast<std::size_t>(animation)];
@@ -306,8 +306,7 @@ std::vector<NodeRest> evaluateNodes(const SceneDocument::Impl& impl, int animati
   return nodes;
 }
 
-std::vector<Mat4> globalTransforms(const SceneDocument::Impl& impl,
-                                   const std::vector<Mat4>& locals) {
+std::vector<Mat4> globalTransforms(const SceneImpl& impl, const std::vector<Mat4>& locals) {
   std::vector<Mat4> globals(locals.size(), kIdentity);
   for (int node : impl.node_order) {
     const int parent = impl.parent[static_cast<std::size_t>(node)];

@@ -74,7 +74,7 @@ BulgeRead parseBulgeExtras(const Json& extras) {
 }
 
 // Reads node `node`'s bulge attributes, reporting a bad value once.
-std::optional<BulgeAttributes> readBulge(const SceneDocument::Impl& impl, int node,
+std::optional<BulgeAttributes> readBulge(const SceneImpl& impl, int node,
                                          std::vector<Diagnostic>* out) {
   BulgeRead read = parseBulgeExtras(objectExtras(impl, "nodes", node));
   if (read.error && out) {
@@ -96,7 +96,7 @@ bool isJoint(const tinygltf::Model& model, int node) {
 }
 
 // The joint node called `name`, or the error to report.
-std::variant<int, Diagnostic> findJoint(const SceneDocument::Impl& impl, std::string_view name) {
+std::variant<int, Diagnostic> findJoint(const SceneImpl& impl, std::string_view name) {
   const auto& model = impl.model;
   std::vector<int> matches;
   bool named_node_exists = false;
@@ -116,7 +116,7 @@ std::variant<int, Diagnostic> findJoint(const SceneDocument::Impl& impl, std::st
                               : "no joint called " + quoteValue(name) + " (no node has that name)");
 }
 
-void refreshBulge(SceneDocument::Impl& impl, int node) {
+void refreshBulge(SceneImpl& impl, int node) {
   const auto bulge = readBulge(impl, node, nullptr);
   for (auto& skin : impl.skins) {
     for (std::size_t j = 0; j < skin.joint_nodes.size(); ++j) {

@@ -38,7 +38,7 @@ bool isUnsupportedRequiredExtension(const std::string& name) {
 
 class Checker {
  public:
-  Checker(const SceneDocument::Impl& impl, std::vector<Diagnostic>& out)
+  Checker(const SceneImpl& impl, std::vector<Diagnostic>& out)
       : impl_(impl), model_(impl.model), out_(out) {}
 
   bool run() {
@@ -291,7 +291,7 @@ class Checker {
     }
   }
 
-  const SceneDocument::Impl& impl_;
+  const SceneImpl& impl_;
   const tinygltf::Model& model_;
   std::vector<Diagnostic>& out_;
   bool ok_ = true;
@@ -299,7 +299,7 @@ class Checker {
 
 }  // namespace
 
-bool checkModel(const SceneDocument::Impl& impl, std::vector<Diagnostic>& out) {
+bool checkModel(const SceneImpl& impl, std::vector<Diagnostic>& out) {
   return Checker(impl, out).run();
 }
 

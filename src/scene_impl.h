@@ -56,6 +56,14 @@ struct NodeRest {
   std::array<double, 3> scale{1, 1, 1};
 };
 
+// The document's private Impl, named inside the scene layer through its friend.
+struct SceneAccess {
+  using Impl = SceneDocument::Impl;
+  static Impl& get(SceneDocument& document);
+  static const Impl& get(const SceneDocument& document);
+};
+using SceneImpl = SceneAccess::Impl;
+
 struct SceneDocument::Impl {
   std::string name = "untitled";
   tinygltf::Model model;
@@ -81,22 +89,24 @@ struct SceneDocument::Impl {
   std::vector<DecodedAnimation> animations;
 };
 
-struct SceneAccess {
-  static SceneDocument::Impl& get(SceneDocument& document) { return *document.impl_; }
-  static const SceneDocument::Impl& get(const SceneDocument& document) { return *document.impl_; }
-};
+inline SceneImpl& SceneAccess::get(SceneDocument& document) {
+  return *document.impl_;
+}
+inline const SceneImpl& SceneAccess::get(const SceneDocument& document) {
+  return *document.impl_;
+}
 
 // --- shared helpers (scene.cpp) ---------------------------------------------
 
 // Number of objects of `kind` ("nodes", "meshes", ...) that came from the file.
-[[nodiscard]] std::size_t sourceCount(const SceneDocument::Impl& impl, const char* kind);
-void markDirty(SceneDocument::Impl& impl, const char* kind, int index);
+[[nodiscard]] std::size_t sourceCount(const SceneImpl& impl, const char* kind);
+void markDirty(SceneImpl& impl, const char* kind, int index);
 
 // The extras of an object as JSON (null when it has none): from the source
 // JSON for objects read from the file, else from the tinygltf model.
-[[nodiscard]] Json objectExtras(const SceneDocument::Impl& impl, const char* kind, int index);
+[[nodiscard]] Json objectExtras(const SceneImpl& impl, const char* kind, int index);
 // Sets (or, for null, removes) an object's extras in both places.
-void setObjectExtras(SceneDocument::Impl& impl, const char* kind, int index, const Json& extras);
+void setObjectExtras(SceneImpl& impl, const char* kind, int index, const Json& extras);
 
 [[nodiscard]] tinygltf::Value jsonToValue(const Json& json);
 [[nodiscard]] Json valueToJson(const tinygltf::Value& value);
@@ -110,29 +120,28 @@ void setObjectExtras(SceneDocument::Impl& impl, const char* kind, int index, con
 
 // Appends bytes to the document's own buffer in a new buffer view; returns the
 // view. `target` 0 for none.
-[[nodiscard]] int appendBufferView(SceneDocument::Impl& impl, const void* data, std::size_t size,
-                                   int target);
+[[nodiscard]] int appendBufferView(SceneImpl& impl, const void* data, std::size_t size, int target);
 // Adds a float accessor over new data (min/max set when `with_bounds`).
-[[nodiscard]] int addFloatAccessor(SceneDocument::Impl& impl, const std::vector<float>& values,
-                                   int type, bool with_bounds, int target);
+[[nodiscard]] int addFloatAccessor(SceneImpl& impl, const std::vector<float>& values, int type,
+                                   bool with_bounds, int target);
 // Adds an accessor of `count` elements over `bytes` new bytes of
 // `component_type` (TINYGLTF_COMPONENT_TYPE_*) and `type` (TINYGLTF_TYPE_*),
 // without bounds: for joint indices and triangle indices.
-[[nodiscard]] int addAccessor(SceneDocument::Impl& impl, const void* data, std::size_t bytes,
+[[nodiscard]] int addAccessor(SceneImpl& impl, const void* data, std::size_t bytes,
                               int component_type, int type, std::size_t count, int target);
 
 // Reads nodes, skins, skinned primitives and animations into the caches.
 // Appends diagnostics; returns false on an error that makes the document
 // unusable.
-bool readScene(SceneDocument::Impl& impl, std::vector<Diagnostic>& diagnostics);
+bool readScene(SceneImpl& impl, std::vector<Diagnostic>& diagnostics);
 
 // Decodes every animation (scene_animation.cpp); false on errors.
-bool decodeAnimations(SceneDocument::Impl& impl, std::vector<Diagnostic>& diagnostics);
-void decodeRestPose(SceneDocument::Impl& impl);
+bool decodeAnimations(SceneImpl& impl, std::vector<Diagnostic>& diagnostics);
+void decodeRestPose(SceneImpl& impl);
 // Every node's transform at `time` in `animation` (-1 = rest), as TRS or matrix.
-[[nodiscard]] std::vector<NodeRest> evaluateNodes(const SceneDocument::Impl& impl, int animation,
+[[nodiscard]] std::vector<NodeRest> evaluateNodes(const SceneImpl& impl, int animation,
                                                   double time);
-[[nodiscard]] std::vector<Mat4> globalTransforms(const SceneDocument::Impl& impl,
+[[nodiscard]] std::vector<Mat4> globalTransforms(const SceneImpl& impl,
                                                  const std::vector<Mat4>& locals);
 [[nodiscard]] std::vector<double> sampleChannel(const DecodedSampler& sampler, double time,
                                                 bool is_rotation);
@@ -143,8 +152,8 @@ void decodeRestPose(SceneDocument::Impl& impl);
   return nameOr(model.nodes[static_cast<std::size_t>(node)].name, "node", node);
 }
 
-[[nodiscard]] Diagnostic sceneError(const SceneDocument::Impl& impl, std::string message);
-[[nodiscard]] Diagnostic sceneWarning(const SceneDocument::Impl& impl, std::string message);
+[[nodiscard]] Diagnostic sceneError(const SceneImpl& impl, std::string message);
+[[nodiscard]] Diagnostic sceneWarning(const SceneImpl& impl, std::string message);
 
 // Writes `size` bytes to `path` through the one atomic writer (posix::writeFileAtomically,
 // src/posix_file.h); the reason alone when it fails, for a message that names the path itself.

@@ -63,14 +63,14 @@ Json valueToJson(const tinygltf::Value& value) {
   }
 }
 
-std::size_t sourceCount(const SceneDocument::Impl& impl, const char* kind) {
+std::size_t sourceCount(const SceneImpl& impl, const char* kind) {
   if (!impl.source.is_object()) return 0;
   const auto it = impl.source.find(kind);
   if (it == impl.source.end() || !it->is_array()) return 0;
   return it->size();
 }
 
-void markDirty(SceneDocument::Impl& impl, const char* kind, int index) {
+void markDirty(SceneImpl& impl, const char* kind, int index) {
   if (index >= 0 && static_cast<std::size_t>(index) < sourceCount(impl, kind)) {
     impl.dirty[kind].insert(index);
   }
@@ -92,7 +92,7 @@ tinygltf::Value* modelExtras(tinygltf::Model& model, const std::string& kind, in
 
 }  // namespace
 
-Json objectExtras(const SceneDocument::Impl& impl, const char* kind, int index) {
+Json objectExtras(const SceneImpl& impl, const char* kind, int index) {
   if (index >= 0 && static_cast<std::size_t>(index) < sourceCount(impl, kind)) {
     const Json& object = impl.source[kind][static_cast<std::size_t>(index)];
     if (!object.is_object()) return nullptr;
@@ -103,7 +103,7 @@ Json objectExtras(const SceneDocument::Impl& impl, const char* kind, int index) 
   return extras ? valueToJson(*extras) : Json();
 }
 
-void setObjectExtras(SceneDocument::Impl& impl, const char* kind, int index, const Json& extras) {
+void setObjectExtras(SceneImpl& impl, const char* kind, int index, const Json& extras) {
   if (index >= 0 && static_cast<std::size_t>(index) < sourceCount(impl, kind)) {
     Json& object = impl.source[kind][static_cast<std::size_t>(index)];
     if (object.is_object()) {

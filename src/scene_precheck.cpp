@@ -254,8 +254,8 @@ std::optional<std::uint64_t> base64Size(std::string_view payload) {
 //
 // The external files a scene names are resolved and read here (src/scene_uri.h), into
 // `access`, so that tinygltf reads nothing itself; `roots` is null for a scene held in memory.
-bool precheckJson(const SceneDocument::Impl& impl, const Json& root, bool is_glb,
-                  const SceneRoots* roots, FileAccess& access, std::vector<Diagnostic>& out) {
+bool precheckJson(const SceneImpl& impl, const Json& root, bool is_glb, const SceneRoots* roots,
+                  FileAccess& access, std::vector<Diagnostic>& out) {
   bool ok = true;
   const auto error = [&](std::string message) {
     out.push_back(sceneError(impl, std::move(message)));

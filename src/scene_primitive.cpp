@@ -22,7 +22,7 @@ struct AttributeRead {
 
 class PrimitiveReader {
  public:
-  PrimitiveReader(SceneDocument::Impl& impl, std::vector<Diagnostic>& out)
+  PrimitiveReader(SceneImpl& impl, std::vector<Diagnostic>& out)
       : impl_(impl), model_(impl.model), out_(out) {
     quantized_ = std::find(model_.extensionsUsed.begin(), model_.extensionsUsed.end(),
                            "KHR_mesh_quantization") != model_.extensionsUsed.end();
@@ -321,7 +321,7 @@ class PrimitiveReader {
     return nameOr(model_.skins[static_cast<std::size_t>(skin)].name, "skin", skin);
   }
 
-  SceneDocument::Impl& impl_;
+  SceneImpl& impl_;
   const tinygltf::Model& model_;
   std::vector<Diagnostic>& out_;
   bool quantized_ = false;
@@ -332,7 +332,7 @@ class PrimitiveReader {
 
 }  // namespace
 
-bool readPrimitives(SceneDocument::Impl& impl, std::vector<Diagnostic>& out) {
+bool readPrimitives(SceneImpl& impl, std::vector<Diagnostic>& out) {
   return PrimitiveReader(impl, out).read();
 }
 

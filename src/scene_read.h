@@ -70,19 +70,19 @@ void useFileAccess(tinygltf::TinyGLTF& loader, FileAccess& access);
 
 // Checks on the JSON that must come before tinygltf reads it, and reads the external files the
 // scene names into `access`; `roots` is null for a scene held in memory. False on an error.
-[[nodiscard]] bool precheckJson(const SceneDocument::Impl& impl, const Json& root, bool is_glb,
+[[nodiscard]] bool precheckJson(const SceneImpl& impl, const Json& root, bool is_glb,
                                 const SceneRoots* roots, FileAccess& access,
                                 std::vector<Diagnostic>& out);
 // Checks the model tinygltf read against glTF 2.0; false on an error.
-[[nodiscard]] bool checkModel(const SceneDocument::Impl& impl, std::vector<Diagnostic>& out);
+[[nodiscard]] bool checkModel(const SceneImpl& impl, std::vector<Diagnostic>& out);
 
 // --- reading (scene_skins.cpp, scene_primitive.cpp, scene_bulge.cpp) --------------
 
 // Fills impl.skins from the model (impl.parent and impl.node_order must be read); false on an
 // error. Bad joint attributes are reported but do not count.
-[[nodiscard]] bool readSkins(SceneDocument::Impl& impl, std::vector<Diagnostic>& out);
+[[nodiscard]] bool readSkins(SceneImpl& impl, std::vector<Diagnostic>& out);
 // Fills impl.primitives with every skinned primitive; false on an error.
-[[nodiscard]] bool readPrimitives(SceneDocument::Impl& impl, std::vector<Diagnostic>& out);
+[[nodiscard]] bool readPrimitives(SceneImpl& impl, std::vector<Diagnostic>& out);
 
 struct BulgeRead {
   std::optional<BulgeAttributes> attributes;
@@ -93,7 +93,7 @@ struct BulgeRead {
 // The bulge attributes in a node's extras (docs/scenes.md, "Joint attributes").
 [[nodiscard]] BulgeRead parseBulgeExtras(const Json& extras);
 // Reads node `node`'s bulge attributes, reporting a bad value in `out` (when not null).
-[[nodiscard]] std::optional<BulgeAttributes> readBulge(const SceneDocument::Impl& impl, int node,
+[[nodiscard]] std::optional<BulgeAttributes> readBulge(const SceneImpl& impl, int node,
                                                        std::vector<Diagnostic>* out);
 
 }  // namespace bulgekit

@@ -121,7 +121,7 @@ struct Encoded {
   bool has_bin = false;
 };
 
-std::optional<std::string> encode(const SceneDocument::Impl& impl, bool binary,
+std::optional<std::string> encode(const SceneImpl& impl, bool binary,
                                   const std::filesystem::path* target_dir, Encoded& out) {
   const auto& model = impl.model;
   {
@@ -297,7 +297,7 @@ Diagnostic writeError(const std::filesystem::path& path, std::string message) {
   return d;
 }
 
-std::optional<std::string> encodeBytes(const SceneDocument::Impl& impl, bool binary,
+std::optional<std::string> encodeBytes(const SceneImpl& impl, bool binary,
                                        const std::filesystem::path* target_dir,
                                        std::vector<std::uint8_t>& bytes) {
   Encoded encoded;
@@ -327,7 +327,7 @@ std::optional<std::string> writeSceneBytes(const std::filesystem::path& path, co
   return std::move(written.detail);
 }
 
-int appendBufferView(SceneDocument::Impl& impl, const void* data, std::size_t size, int target) {
+int appendBufferView(SceneImpl& impl, const void* data, std::size_t size, int target) {
   auto& model = impl.model;
   if (impl.own_buffer < 0) {
     model.buffers.emplace_back();
@@ -349,8 +349,8 @@ int appendBufferView(SceneDocument::Impl& impl, const void* data, std::size_t si
   return static_cast<int>(model.bufferViews.size() - 1);
 }
 
-int addFloatAccessor(SceneDocument::Impl& impl, const std::vector<float>& values, int type,
-                     bool with_bounds, int target) {
+int addFloatAccessor(SceneImpl& impl, const std::vector<float>& values, int type, bool with_bounds,
+                     int target) {
   const int components = componentsOf(type);
   tinygltf::Accessor accessor;
   accessor.bufferView =
@@ -373,8 +373,8 @@ int addFloatAccessor(SceneDocument::Impl& impl, const std::vector<float>& values
   return static_cast<int>(impl.model.accessors.size() - 1);
 }
 
-int addAccessor(SceneDocument::Impl& impl, const void* data, std::size_t bytes, int component_type,
-                int type, std::size_t count, int target) {
+int addAccessor(SceneImpl& impl, const void* data, std::size_t bytes, int component_type, int type,
+                std::size_t count, int target) {
   tinygltf::Accessor accessor;
   accessor.bufferView = appendBufferView(impl, data, bytes, target);
   accessor.componentType = component_type;

@@ -9,7 +9,7 @@
 
 namespace bulgekit {
 
-bool readSkins(SceneDocument::Impl& impl, std::vector<Diagnostic>& out) {
+bool readSkins(SceneImpl& impl, std::vector<Diagnostic>& out) {
   const auto& model = impl.model;
   bool ok = true;
   impl.skins.clear();
@@ -90,7 +90,7 @@ bool readSkins(SceneDocument::Impl& impl, std::vector<Diagnostic>& out) {
   return ok;
 }
 
-bool readScene(SceneDocument::Impl& impl, std::vector<Diagnostic>& diagnostics) {
+bool readScene(SceneImpl& impl, std::vector<Diagnostic>& diagnostics) {
   const auto& model = impl.model;
   const std::size_t n = model.nodes.size();
   impl.parent.assign(n, -1);

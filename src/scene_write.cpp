@@ -19,7 +19,7 @@ bool finite(const std::vector<float>& values) {
   return std::all_of(values.begin(), values.end(), [](float v) { return std::isfinite(v); });
 }
 
-std::optional<Diagnostic> checkDeformed(const SceneDocument::Impl& impl,
+std::optional<Diagnostic> checkDeformed(const SceneImpl& impl,
                                         std::span<const DeformedPrimitive> deformed) {
   std::set<std::size_t> seen;
   for (const auto& d : deformed) {
@@ -258,7 +258,7 @@ int morphTargetCount(const SceneDocument& document, int mesh) {
 
 namespace {
 
-std::vector<std::string> targetNames(const SceneDocument::Impl& impl, int mesh, std::size_t count) {
+std::vector<std::string> targetNames(const SceneImpl& impl, int mesh, std::size_t count) {
   std::vector<std::string> names(count);
   const Json extras = objectExtras(impl, "meshes", mesh);
   const Json* list = nullptr;
@@ -279,7 +279,7 @@ namespace {
 
 // The extension named in extensionsUsed and extensionsRequired, in the model
 // and in the source JSON, which the writer copies over the model's lists.
-void requireExtension(SceneDocument::Impl& impl, const std::string& name) {
+void requireExtension(SceneImpl& impl, const std::string& name) {
   for (auto* list : {&impl.model.extensionsUsed, &impl.model.extensionsRequired}) {
     if (std::find(list->begin(), list->end(), name) == list->end()) list->push_back(name);
   }
@@ -303,7 +303,7 @@ void appendRaw(std::vector<unsigned char>& out, const void* data, std::size_t si
 // One attribute of a morph target (3 deltas per vertex) as an accessor:
 // float or normalized int16 (`scale` > 0: the value written is delta/scale),
 // dense or sparse, whichever is smaller (docs/baking.md).
-int addDeltaAccessor(SceneDocument::Impl& impl, const std::vector<float>& deltas, bool with_bounds,
+int addDeltaAccessor(SceneImpl& impl, const std::vector<float>& deltas, bool with_bounds,
                      double scale, bool& sparse, int& index_type) {
   const std::size_t count = deltas.size() / 3;
   const bool quantized = scale > 0;

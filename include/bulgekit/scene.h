@@ -47,9 +47,10 @@ class SceneDocument {
   // name given to loadSceneFromMemory, or the name of a built-in scene.
   [[nodiscard]] const std::string& name() const;
 
-  struct Impl;
-
  private:
+  // What the document holds, defined in the library (src/scene_impl.h) and reached only
+  // through its friend there.
+  struct Impl;
   friend struct SceneAccess;
   std::unique_ptr<Impl> impl_;
 };
