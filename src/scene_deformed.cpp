@@ -16,7 +16,7 @@ namespace bulgekit {
 
 namespace {
 
-std::optional<Diagnostic> checkDeformed(const SceneDocument::Impl& impl,
+std::optional<Diagnostic> checkDeformed(const SceneImpl& impl,
                                         std::span<const DeformedPrimitive> deformed) {
   std::set<std::size_t> seen;
   for (const auto& d : deformed) {
