@@ -205,8 +205,9 @@ template <int kLanes>
   return table;
 }
 
-// Σ_s w_s · (P_s · v), with P_s's translation when `kPoint`.
-template <bool kPoint>
+// Σ_s w_s · (P_s · v), with P_s's translation: 9 FMAs per slot for the
+// transforms and 3 for the blend, 48 for eight vertices, where blending the
+// matrix first takes 48 for the blend and 9 for the transform.
 BULGEKIT_AVX2 inline Soa8 blendTransform8(const ExpandedMatrices<8>& matrices, const __m256 slot[4],
                                           Soa8 v) {
   Soa8 o{};
@@ -215,8 +216,7 @@ BULGEKIT_AVX2 inline Soa8 blendTransform8(const ExpandedMatrices<8>& matrices, c
     auto e = [m](int i) BULGEKIT_AVX2 { return _mm256_load_ps(m[i]); };
     __m256 row[3];
     for (int r = 0; r < 3; ++r) {
-      const __m256 zt =
-          kPoint ? _mm256_fmadd_ps(e(6 + r), v.z, e(9 + r)) : _mm256_mul_ps(e(6 + r), v.z);
+      const __m256 zt = _mm256_fmadd_ps(e(6 + r), v.z, e(9 + r));
       row[r] = _mm256_fmadd_ps(e(r), v.x, _mm256_fmadd_ps(e(3 + r), v.y, zt));
     }
     if (s == 0) {
@@ -228,6 +228,40 @@ BULGEKIT_AVX2 inline Soa8 blendTransform8(const ExpandedMatrices<8>& matrices, c
     }
   }
   return o;
+}
+
+// Row r of the blended matrices Σ_s w_s · P_s of eight vertices: its four
+// elements (one per column), 16 FMAs.
+BULGEKIT_AVX2 inline void blendRow8(const ExpandedMatrices<8>& matrices, const __m256 slot[4],
+                                    int r, __m256 row[4]) {
+  for (int c = 0; c < 4; ++c) {
+    row[c] = _mm256_mul_ps(slot[0], _mm256_load_ps(matrices.element[3 * c + r]));
+  }
+  for (int s = 1; s < 4; ++s) {
+    for (int c = 0; c < 4; ++c) {
+      row[c] =
+          _mm256_fmadd_ps(slot[s], _mm256_load_ps(matrices.element[12 * s + 3 * c + r]), row[c]);
+    }
+  }
+}
+
+// With normals the matrix is blended once and shared by the point and the
+// normal: 48 FMAs for the blend and 15 for both transforms, where
+// blendTransform8 twice would take 96. Row by row, so that only four blended
+// elements are live (AVX2 has 16 registers).
+BULGEKIT_AVX2 inline void blendTransformBoth8(const ExpandedMatrices<8>& matrices,
+                                              const __m256 slot[4], Soa8 p, Soa8 n, Soa8& p_out,
+                                              Soa8& n_out) {
+  __m256* p_rows[3] = {&p_out.x, &p_out.y, &p_out.z};
+  __m256* n_rows[3] = {&n_out.x, &n_out.y, &n_out.z};
+  for (int r = 0; r < 3; ++r) {
+    __m256 row[4];
+    blendRow8(matrices, slot, r, row);
+    *p_rows[r] = _mm256_fmadd_ps(
+        row[0], p.x, _mm256_fmadd_ps(row[1], p.y, _mm256_fmadd_ps(row[2], p.z, row[3])));
+    *n_rows[r] =
+        _mm256_fmadd_ps(row[0], n.x, _mm256_fmadd_ps(row[1], n.y, _mm256_mul_ps(row[2], n.z)));
+  }
 }
 
 // Compact fields (β, γ per vertex) evaluated at the rest positions and added.
@@ -249,6 +283,39 @@ BULGEKIT_AVX2 inline Soa8 addCompact8(Soa8 p, const Soa8& rest, const FieldRef& 
   return {component(p.x, rest.x, 0), component(p.y, rest.y, 1), component(p.z, rest.z, 2)};
 }
 
+// Eight vertices' rest positions plus Σ A · field, as structure of arrays.
+// Full fields are added in the positions' own interleaved layout (three FMAs
+// for eight vertices), before the one transpose; compact ones need the rest
+// positions, lane-parallel (the same transpose when there is no full field,
+// as with most bulges).
+BULGEKIT_AVX2 inline Soa8 movedPositions8(const float* positions, const FieldRef* refs,
+                                          std::uint32_t refs_count, const float* amounts,
+                                          std::size_t k) {
+  const Aos8 rest = loadAos8(positions);
+  Aos8 sum = rest;
+  bool compact = false;
+  bool full = false;
+  for (std::uint32_t r = 0; r < refs_count; ++r) {
+    if (refs[r].compact) {
+      compact = true;
+      continue;
+    }
+    full = true;
+    sum = fmaddAos8(_mm256_broadcast_ss(amounts + refs[r].field),
+                    loadAos8(refs[r].positions + 3 * k), sum);
+  }
+  Soa8 p = toSoa8(sum);
+  if (compact) {
+    const Soa8 rest_soa = full ? toSoa8(rest) : p;
+    for (std::uint32_t r = 0; r < refs_count; ++r) {
+      if (!refs[r].compact) continue;
+      p = addCompact8(p, rest_soa, refs[r], _mm256_broadcast_ss(amounts + refs[r].field),
+                      refs[r].positions + 2 * k);
+    }
+  }
+  return p;
+}
+
 template <bool kNormals>
 BULGEKIT_AVX2 inline void soaGroup8(const ExpandedMatrices<8>& matrices, const float* weights,
                                     const float* positions, const float* normals,
@@ -256,38 +323,19 @@ BULGEKIT_AVX2 inline void soaGroup8(const ExpandedMatrices<8>& matrices, const f
                                     const float* amounts, std::size_t k, float* out, float* nout) {
   __m256 slot[4];
   slotWeights8(weights, slot);
-  // Full fields are added in the positions' own interleaved layout (three
-  // FMAs for eight vertices), before the one transpose; compact ones need the
-  // rest positions, lane-parallel.
-  const Aos8 rest = loadAos8(positions);
-  Aos8 sum = rest;
-  bool compact = false;
-  for (std::uint32_t r = 0; r < refs_count; ++r) {
-    if (refs[r].compact) {
-      compact = true;
-      continue;
-    }
-    sum = fmaddAos8(_mm256_broadcast_ss(amounts + refs[r].field),
-                    loadAos8(refs[r].positions + 3 * k), sum);
-  }
-  Soa8 p = toSoa8(sum);
-  if (compact) {
-    const Soa8 rest_soa = toSoa8(rest);
-    for (std::uint32_t r = 0; r < refs_count; ++r) {
-      if (!refs[r].compact) continue;
-      p = addCompact8(p, rest_soa, refs[r], _mm256_broadcast_ss(amounts + refs[r].field),
-                      refs[r].positions + 2 * k);
-    }
-  }
-  storeAos8(blendTransform8<true>(matrices, slot, p), out);
-
-  if constexpr (kNormals) {
+  const Soa8 p = movedPositions8(positions, refs, refs_count, amounts, k);
+  if constexpr (!kNormals) {
+    storeAos8(blendTransform8(matrices, slot, p), out);
+  } else {
     Aos8 n = loadAos8(normals);
     for (std::uint32_t r = 0; r < refs_count; ++r) {
       n = fmaddAos8(_mm256_broadcast_ss(amounts + refs[r].field), loadAos8(refs[r].normals + 3 * k),
                     n);
     }
-    const Soa8 q = blendTransform8<false>(matrices, slot, toSoa8(n));
+    Soa8 moved;
+    Soa8 q;
+    blendTransformBoth8(matrices, slot, p, toSoa8(n), moved, q);
+    storeAos8(moved, out);
     const __m256 length2 =
         _mm256_fmadd_ps(q.x, q.x, _mm256_fmadd_ps(q.y, q.y, _mm256_mul_ps(q.z, q.z)));
     const __m256 inverse = inverseSqrtAvx2(length2);

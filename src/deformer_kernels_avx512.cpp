@@ -313,19 +313,17 @@ BULGEKIT_AVX512 inline Soa3 loadPositionsSoa(const SoaConstants& c, const float*
 }
 
 // Σ_s w_s · (P_s · v) for sixteen vertices on the same four joints, with
-// P_s's translation when `kPoint`.
-template <bool kPoint>
+// P_s's translation: 48 FMAs, where blending the matrix first takes 57.
 BULGEKIT_AVX512 inline Soa3 blendTransform16(const float* palette, const std::uint16_t* joints,
                                              const __m512 slot[4], const Soa3& v) {
   Soa3 o{};
   for (int s = 0; s < 4; ++s) {
     const float* m = palette + 16 * std::size_t{joints[s]};
     auto e = [m](int i) BULGEKIT_AVX512 { return _mm512_set1_ps(m[4 * (i / 3) + i % 3]); };
-    // Row r of P_s · (x, y, z, 1 or 0), then weighted into the sum.
+    // Row r of P_s · (x, y, z, 1), then weighted into the sum.
     __m512 row[3];
     for (int r = 0; r < 3; ++r) {
-      const __m512 zt =
-          kPoint ? _mm512_fmadd_ps(e(6 + r), v.z, e(9 + r)) : _mm512_mul_ps(e(6 + r), v.z);
+      const __m512 zt = _mm512_fmadd_ps(e(6 + r), v.z, e(9 + r));
       row[r] = _mm512_fmadd_ps(e(r), v.x, _mm512_fmadd_ps(e(3 + r), v.y, zt));
     }
     if (s == 0) {
@@ -337,6 +335,31 @@ BULGEKIT_AVX512 inline Soa3 blendTransform16(const float* palette, const std::ui
     }
   }
   return o;
+}
+
+// With normals the matrices are blended once, Σ_s w_s · P_s element by
+// element (48 FMAs), and shared by the point and the normal (15 more), where
+// blendTransform16 twice would take 96.
+BULGEKIT_AVX512 inline void blendTransformBoth16(const float* palette, const std::uint16_t* joints,
+                                                 const __m512 slot[4], const Soa3& p, const Soa3& n,
+                                                 Soa3& p_out, Soa3& n_out) {
+  __m512 element[12];  // column c, row r at 3 c + r
+  for (int s = 0; s < 4; ++s) {
+    const float* m = palette + 16 * std::size_t{joints[s]};
+    for (int i = 0; i < 12; ++i) {
+      const __m512 e = _mm512_set1_ps(m[4 * (i / 3) + i % 3]);
+      element[i] = s == 0 ? _mm512_mul_ps(slot[0], e) : _mm512_fmadd_ps(slot[s], e, element[i]);
+    }
+  }
+  __m512* p_rows[3] = {&p_out.x, &p_out.y, &p_out.z};
+  __m512* n_rows[3] = {&n_out.x, &n_out.y, &n_out.z};
+  for (int r = 0; r < 3; ++r) {
+    *p_rows[r] = _mm512_fmadd_ps(
+        element[r], p.x,
+        _mm512_fmadd_ps(element[3 + r], p.y, _mm512_fmadd_ps(element[6 + r], p.z, element[9 + r])));
+    *n_rows[r] = _mm512_fmadd_ps(
+        element[r], n.x, _mm512_fmadd_ps(element[3 + r], n.y, _mm512_mul_ps(element[6 + r], n.z)));
+  }
 }
 
 template <bool kNormals>
@@ -359,14 +382,15 @@ BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palet
       _mm512_permutex2var_ps(u, c.low_halves, u2), _mm512_permutex2var_ps(u, c.high_halves, u2),
       _mm512_permutex2var_ps(v, c.low_halves, v2), _mm512_permutex2var_ps(v, c.high_halves, v2)};
 
-  storeAos(c,
-           blendTransform16<true>(palette, joints, slot,
-                                  loadPositionsSoa(c, positions, refs, refs_count, amounts, k)),
-           out);
-
-  if constexpr (kNormals) {
-    const Soa3 q = blendTransform16<false>(
-        palette, joints, slot, loadNormalsSoa(c, normals, refs, refs_count, amounts, k));
+  const Soa3 p = loadPositionsSoa(c, positions, refs, refs_count, amounts, k);
+  if constexpr (!kNormals) {
+    storeAos(c, blendTransform16(palette, joints, slot, p), out);
+  } else {
+    Soa3 moved;
+    Soa3 q;
+    blendTransformBoth16(palette, joints, slot, p,
+                         loadNormalsSoa(c, normals, refs, refs_count, amounts, k), moved, q);
+    storeAos(c, moved, out);
     const __m512 length2 =
         _mm512_fmadd_ps(q.x, q.x, _mm512_fmadd_ps(q.y, q.y, _mm512_mul_ps(q.z, q.z)));
     const __m512 inverse = inverseSqrtAvx512(length2);
