@@ -123,6 +123,17 @@ std::string noKeypoint(const Definition& definition, const Section& section, std
       section.angle, describe(definition), section.keypoints.size(), index);
 }
 
+// The section at `angle` of definition `code`, which must have a keypoint `index`.
+SectionAt findKeypoint(const Catalogue& catalogue, std::int32_t code, std::int64_t angle,
+                       std::size_t index) {
+  SectionAt at = findSection(catalogue, code, angle);
+  if (at.error) return at;
+  const Definition& definition = catalogue.definitions[at.definition];
+  const Section& section = definition.sections[at.section];
+  if (index >= section.keypoints.size()) at.error = noKeypoint(definition, section, index);
+  return at;
+}
+
 bool isItemSeparator(char c) {
   return c == ';' || c == '\n';
 }
@@ -306,11 +317,8 @@ EditReport removeSection(Catalogue& catalogue, std::int32_t code, std::int64_t a
 
 EditReport setKeypoint(Catalogue& catalogue, std::int32_t code, std::int64_t angle,
                        std::size_t index, Keypoint keypoint) {
-  const SectionAt at = findSection(catalogue, code, angle);
+  const SectionAt at = findKeypoint(catalogue, code, angle, index);
   if (at.error) return failure(*at.error);
-  const Definition& definition = catalogue.definitions[at.definition];
-  const Section& section = definition.sections[at.section];
-  if (index >= section.keypoints.size()) return failure(noKeypoint(definition, section, index));
   Catalogue edited = catalogue;
   edited.definitions[at.definition].sections[at.section].keypoints[index] = keypoint;
   return commit(catalogue, std::move(edited), code);
@@ -337,11 +345,8 @@ EditReport addKeypoint(Catalogue& catalogue, std::int32_t code, std::int64_t ang
 
 EditReport removeKeypoint(Catalogue& catalogue, std::int32_t code, std::int64_t angle,
                           std::size_t index) {
-  const SectionAt at = findSection(catalogue, code, angle);
+  const SectionAt at = findKeypoint(catalogue, code, angle, index);
   if (at.error) return failure(*at.error);
-  const Definition& definition = catalogue.definitions[at.definition];
-  const Section& section = definition.sections[at.section];
-  if (index >= section.keypoints.size()) return failure(noKeypoint(definition, section, index));
   Catalogue edited = catalogue;
   std::vector<Keypoint>& keypoints =
       edited.definitions[at.definition].sections[at.section].keypoints;

@@ -100,17 +100,9 @@ validates "$work/rotated.glb"
 matches_three "$work/demo/wire/rotated.gltf" "$work/rotated.glb" 0.005 20
 
 # BCN_Epileptic with its upper arms and thighs bulged.
-source_x=/usr/share/assimp/models/X/BCN_Epileptic.X
-[ -f "$source_x" ] || fail "assimp-testmodels is not installed (scripts/setup.sh installs it)"
-assert_exit 0 "$BULGE" init "$work/p"
-run assimp export "$source_x" "$work/p/BCN_Epileptic.glb" -fglb2
-[ "$status" -eq 0 ] || fail "assimp could not convert $source_x: $out $err"
-character="$work/p/BCN_Epileptic.glb"
+bcn_character "$work/p"
 cp "$character" "$work/BCN_Epileptic_source.glb"
-assert_exit 0 "$BULGE" assign "$character" B_UpperArm_Left 2 --factor 1.5
-assert_exit 0 "$BULGE" assign "$character" B_UpperArm_Right 2 --factor 1.5 --mirror
-assert_exit 0 "$BULGE" assign "$character" B_Hip_Left 7 --factor 1.5
-assert_exit 0 "$BULGE" assign "$character" B_Hip_Right 1 --factor 1.5 --mirror
+bulge_bcn_limbs "$character"
 assert_exit 0 "$BULGE" bake "$character" -o "$work/BCN_Epileptic_bulged.glb"
 echo "$out"
 validates "$work/BCN_Epileptic_bulged.glb"

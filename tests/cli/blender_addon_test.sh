@@ -15,12 +15,7 @@ rm -rf "$work"
 mkdir -p "$work/scripts" "$work/config" "$work/bake"
 (cd "$work" && "$BULGE" demo demo >/dev/null)
 # BCN_Epileptic, converted by assimp as tests/cli/bake_viewer_test.sh does.
-source_x=/usr/share/assimp/models/X/BCN_Epileptic.X
-[ -f "$source_x" ] || fail "assimp-testmodels is not installed (scripts/setup.sh installs it)"
-assert_exit 0 "$BULGE" init "$work/bcn"
-mkdir -p "$work/bcn/wire"
-run assimp export "$source_x" "$work/bcn/wire/BCN_Epileptic.glb" -fglb2
-[ "$status" -eq 0 ] || fail "assimp could not convert $source_x: $out $err"
+bcn_character "$work/bcn" "$work/bcn/wire/BCN_Epileptic.glb"
 
 run env BLENDER_USER_SCRIPTS="$work/scripts" BLENDER_USER_CONFIG="$work/config" \
   blender -b --factory-startup --python-exit-code 1 \

@@ -69,3 +69,25 @@ assert_exit() {
     fail "exit $status, expected $expected: $*"$'\n'"  stdout: [$out]"$'\n'"  stderr: [$err]"
   fi
 }
+
+# bcn_character PROJECT [FILE]: a new project PROJECT holding Debian's BCN_Epileptic
+# character (assimp-testmodels) as FILE (default PROJECT/BCN_Epileptic.glb), converted by
+# assimp as the real-character test in tests/character_test.cpp does; sets $character to FILE.
+bcn_character() {
+  local source_x=/usr/share/assimp/models/X/BCN_Epileptic.X
+  character=${2:-$1/BCN_Epileptic.glb}
+  [ -f "$source_x" ] || fail "assimp-testmodels is not installed (scripts/setup.sh installs it)"
+  assert_exit 0 "$BULGE" init "$1"
+  mkdir -p "$(dirname "$character")"
+  run assimp export "$source_x" "$character" -fglb2
+  [ "$status" -eq 0 ] || fail "assimp could not convert $source_x: $out $err"
+}
+
+# bulge_bcn_limbs CHARACTER: BCN_Epileptic's upper arms and thighs bulged (the bulges of
+# tests/character_test.cpp: codes 2 and 7, factor 1.5, the right side mirrored).
+bulge_bcn_limbs() {
+  assert_exit 0 "$BULGE" assign "$1" B_UpperArm_Left 2 --factor 1.5
+  assert_exit 0 "$BULGE" assign "$1" B_UpperArm_Right 2 --factor 1.5 --mirror
+  assert_exit 0 "$BULGE" assign "$1" B_Hip_Left 7 --factor 1.5
+  assert_exit 0 "$BULGE" assign "$1" B_Hip_Right 1 --factor 1.5 --mirror
+}

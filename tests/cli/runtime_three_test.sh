@@ -74,16 +74,8 @@ run node "$check" allocations "$work/v2.glb"
 assert_contains "$err" "version 1" "the refusal says which version the runtime reads"
 
 # BCN_Epileptic with its upper arms and thighs bulged.
-source_x=/usr/share/assimp/models/X/BCN_Epileptic.X
-[ -f "$source_x" ] || fail "assimp-testmodels is not installed (scripts/setup.sh installs it)"
-assert_exit 0 "$BULGE" init "$work/p"
-run assimp export "$source_x" "$work/p/BCN_Epileptic.glb" -fglb2
-[ "$status" -eq 0 ] || fail "assimp could not convert $source_x: $out $err"
-character="$work/p/BCN_Epileptic.glb"
-assert_exit 0 "$BULGE" assign "$character" B_UpperArm_Left 2 --factor 1.5
-assert_exit 0 "$BULGE" assign "$character" B_UpperArm_Right 2 --factor 1.5 --mirror
-assert_exit 0 "$BULGE" assign "$character" B_Hip_Left 7 --factor 1.5
-assert_exit 0 "$BULGE" assign "$character" B_Hip_Right 1 --factor 1.5 --mirror
+bcn_character "$work/p"
+bulge_bcn_limbs "$character"
 assert_exit 0 "$BULGE" bake "$character" -o "$work/BCN_Epileptic_bulged.glb"
 run node "$validator" "$work/BCN_Epileptic_bulged.glb"
 [ "$status" -eq 0 ] || fail "the Khronos validator rejects the bake of BCN_Epileptic: $out $err"

@@ -27,118 +27,20 @@
 //
 // Exit status: 0 pass, 1 fail, 2 usage or unreadable input.
 import { execFileSync } from 'node:child_process';
-import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
+import { existsSync, mkdirSync, writeFileSync } from 'node:fs';
 import inspector from 'node:inspector';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { AnimationMixer, Matrix4, Quaternion, Vector3 } from 'three';
-import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { createBulgeUpdater } from '../../runtime/three/bulgekit_runtime.js';
+import { die, glb, loadWithThree, meshesByName, readGltf, readObj, withoutTextures, worldPositions }
+  from './three_gltf.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const runtimeFile = path.resolve(here, '../../runtime/three/bulgekit_runtime.js');
 
-function die(message, code = 2) {
-  console.error(`runtime_check: ${message}`);
-  process.exit(code);
-}
-
-// --- files -------------------------------------------------------------------
-
-// { json, bin } of a .glb or a .gltf (its buffers, data: or external, merged into one).
-function readGltf(file) {
-  let bytes;
-  try {
-    bytes = readFileSync(file);
-  } catch (e) {
-    die(`cannot read '${file}': ${e.message}`);
-  }
-  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
-  if (bytes.length >= 12 && view.getUint32(0, true) === 0x46546c67) {
-    const jsonLength = view.getUint32(12, true);
-    const json = JSON.parse(Buffer.from(bytes.subarray(20, 20 + jsonLength)).toString('utf8'));
-    const at = 20 + jsonLength;
-    const bin = at + 8 <= bytes.length ? Buffer.from(bytes.subarray(at + 8, at + 8 + view.getUint32(at, true)))
-                                       : Buffer.alloc(0);
-    return { json, bin };
-  }
-  const json = JSON.parse(bytes.toString('utf8'));
-  const parts = [];
-  const offsets = [];
-  let size = 0;
-  for (const buffer of json.buffers ?? []) {
-    const data = buffer.uri?.startsWith('data:')
-      ? Buffer.from(buffer.uri.slice(buffer.uri.indexOf(',') + 1), 'base64')
-      : readFileSync(path.resolve(path.dirname(file), decodeURIComponent(buffer.uri)));
-    const pad = (4 - (size % 4)) % 4;
-    parts.push(Buffer.alloc(pad), data);
-    size += pad;
-    offsets.push(size);
-    size += data.length;
-  }
-  for (const bufferView of json.bufferViews ?? []) {
-    bufferView.byteOffset = (bufferView.byteOffset ?? 0) + offsets[bufferView.buffer];
-    bufferView.buffer = 0;
-  }
-  const bin = Buffer.concat(parts);
-  if (json.buffers?.length) json.buffers = [{ byteLength: bin.length }];
-  return { json, bin };
-}
-
-// Images and textures removed (node has no image decoder; geometry does not depend on them).
-function withoutTextures(json) {
-  delete json.images;
-  delete json.textures;
-  delete json.samplers;
-  for (const material of json.materials ?? []) {
-    for (const key of Object.keys(material)) if (key.endsWith('Texture')) delete material[key];
-    const pbr = material.pbrMetallicRoughness;
-    if (pbr) for (const key of Object.keys(pbr)) if (key.endsWith('Texture')) delete pbr[key];
-  }
-  return json;
-}
-
-function glb(json, bin) {
-  let text = Buffer.from(JSON.stringify(json), 'utf8');
-  text = Buffer.concat([text, Buffer.alloc((4 - (text.length % 4)) % 4, 0x20)]);
-  const binPadded = Buffer.concat([bin, Buffer.alloc((4 - (bin.length % 4)) % 4, 0)]);
-  const out = Buffer.alloc(12 + 8 + text.length + (bin.length ? 8 + binPadded.length : 0));
-  out.writeUInt32LE(0x46546c67, 0);
-  out.writeUInt32LE(2, 4);
-  out.writeUInt32LE(out.length, 8);
-  out.writeUInt32LE(text.length, 12);
-  out.writeUInt32LE(0x4e4f534a, 16);
-  text.copy(out, 20);
-  if (bin.length) {
-    out.writeUInt32LE(binPadded.length, 20 + text.length);
-    out.writeUInt32LE(0x004e4942, 24 + text.length);
-    binPadded.copy(out, 28 + text.length);
-  }
-  return out;
-}
-
 async function load(file) {
-  const { json, bin } = readGltf(file);
-  const bytes = glb(withoutTextures(json), bin);
-  const loader = new GLTFLoader();
-  const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.length);
-  return new Promise((resolve, reject) => loader.parse(buffer, '', resolve, reject)).catch(
-    (e) => die(`${file}: GLTFLoader failed: ${e?.message ?? e}`));
-}
-
-function readObj(file) {
-  const objects = new Map();
-  let current = null;
-  for (const line of readFileSync(file, 'utf8').split('\n')) {
-    if (line.startsWith('o ')) {
-      current = [];
-      objects.set(line.slice(2), current);
-    } else if (line.startsWith('v ') && current) {
-      const [, x, y, z] = line.split(' ');
-      current.push(Number(x), Number(y), Number(z));
-    }
-  }
-  return objects;
+  return (await loadWithThree(file)).gltf;
 }
 
 // --- poses -------------------------------------------------------------------
@@ -307,28 +209,6 @@ function writePosedScene(scene, gltf, poseList, file) {
 }
 
 // --- the check ---------------------------------------------------------------
-
-function worldPositions(mesh, out, v) {
-  for (let i = 0; i < out.length / 3; ++i) {
-    mesh.getVertexPosition(i, v);
-    v.applyMatrix4(mesh.matrixWorld);
-    out[3 * i] = v.x;
-    out[3 * i + 1] = v.y;
-    out[3 * i + 2] = v.z;
-  }
-}
-
-function meshesByName(gltf) {
-  const out = new Map();
-  gltf.scene.traverse((object) => {
-    if (!object.isMesh) return;
-    const association = gltf.parser.associations.get(object);
-    if (!association || association.meshes === undefined) return;
-    const mesh = gltf.parser.json.meshes[association.meshes];
-    out.set(`${mesh.name || `mesh${association.meshes}`}[${association.primitives ?? 0}]`, object);
-  });
-  return out;
-}
 
 async function pose(bulge, baked, scene, kind, work, limitText, clipsFile) {
   const limit = Number(limitText);

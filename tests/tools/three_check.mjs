@@ -24,103 +24,9 @@
 // OBJ objects are matched to three's meshes by name, "MESH[PRIMITIVE]" as bulge writes them.
 // Images and textures are dropped before loading (node has no image decoder; geometry
 // does not depend on them). Exit status: 0 pass, 1 fail, 2 usage or unreadable input.
-import { readFileSync, statSync } from 'node:fs';
-import path from 'node:path';
-import { AnimationMixer, LoopOnce, Vector3 } from 'three';
-import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
-
-function die(message, code = 2) {
-  console.error(`three_check: ${message}`);
-  process.exit(code);
-}
-
-function glb(json, bin) {
-  let text = Buffer.from(JSON.stringify(json), 'utf8');
-  text = Buffer.concat([text, Buffer.alloc((4 - (text.length % 4)) % 4, 0x20)]);
-  const binPadded = Buffer.concat([bin, Buffer.alloc((4 - (bin.length % 4)) % 4, 0)]);
-  const out = Buffer.alloc(12 + 8 + text.length + (bin.length ? 8 + binPadded.length : 0));
-  out.writeUInt32LE(0x46546c67, 0);
-  out.writeUInt32LE(2, 4);
-  out.writeUInt32LE(out.length, 8);
-  out.writeUInt32LE(text.length, 12);
-  out.writeUInt32LE(0x4e4f534a, 16);
-  text.copy(out, 20);
-  if (bin.length) {
-    out.writeUInt32LE(binPadded.length, 20 + text.length);
-    out.writeUInt32LE(0x004e4942, 24 + text.length);
-    binPadded.copy(out, 28 + text.length);
-  }
-  return out.buffer.slice(out.byteOffset, out.byteOffset + out.length);
-}
-
-// The file as one GLB (a .gltf's buffers, external or data URIs, merged into its BIN
-// chunk: three's loader fetches URIs, which node cannot), with images, textures and
-// texture references removed.
-function asGlbWithoutTextures(file, bytes) {
-  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
-  let json;
-  let bin;
-  if (bytes.length >= 12 && view.getUint32(0, true) === 0x46546c67) {
-    const jsonLength = view.getUint32(12, true);
-    json = JSON.parse(Buffer.from(bytes.subarray(20, 20 + jsonLength)).toString('utf8'));
-    const at = 20 + jsonLength;
-    bin = at + 8 <= bytes.length ? Buffer.from(bytes.subarray(at + 8, at + 8 + view.getUint32(at, true)))
-                                 : Buffer.alloc(0);
-  } else {
-    json = JSON.parse(Buffer.from(bytes).toString('utf8'));
-    const parts = [];
-    const offsets = [];
-    let size = 0;
-    for (const buffer of json.buffers ?? []) {
-      let data;
-      if (buffer.uri?.startsWith('data:')) {
-        data = Buffer.from(buffer.uri.slice(buffer.uri.indexOf(',') + 1), 'base64');
-      } else {
-        data = readFileSync(path.resolve(path.dirname(file), decodeURIComponent(buffer.uri)));
-      }
-      const pad = (4 - (size % 4)) % 4;
-      parts.push(Buffer.alloc(pad), data);
-      size += pad;
-      offsets.push(size);
-      size += data.length;
-    }
-    bin = Buffer.concat(parts);
-    for (const bufferView of json.bufferViews ?? []) {
-      bufferView.byteOffset = (bufferView.byteOffset ?? 0) + offsets[bufferView.buffer];
-      bufferView.buffer = 0;
-    }
-    if (json.buffers?.length) json.buffers = [{ byteLength: bin.length }];
-  }
-  delete json.images;
-  delete json.textures;
-  delete json.samplers;
-  for (const material of json.materials ?? []) {
-    for (const key of Object.keys(material)) if (key.endsWith('Texture')) delete material[key];
-    const pbr = material.pbrMetallicRoughness;
-    if (pbr) for (const key of Object.keys(pbr)) if (key.endsWith('Texture')) delete pbr[key];
-  }
-  return glb(json, bin);
-}
-
-function rawJson(bytes) {
-  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
-  if (view.getUint32(0, true) !== 0x46546c67) return JSON.parse(Buffer.from(bytes).toString('utf8'));
-  return JSON.parse(Buffer.from(bytes.subarray(20, 20 + view.getUint32(12, true))).toString('utf8'));
-}
-
-async function load(file) {
-  let bytes;
-  try {
-    bytes = readFileSync(file);
-  } catch (e) {
-    die(`cannot read '${file}': ${e.message}`);
-  }
-  const buffer = asGlbWithoutTextures(file, bytes);
-  const loader = new GLTFLoader();
-  const gltf = await new Promise((resolve, reject) => loader.parse(buffer, '', resolve, reject)).catch(
-    (e) => die(`${file}: GLTFLoader failed: ${e?.message ?? e}`));
-  return { gltf, json: rawJson(bytes) };
-}
+import { statSync } from 'node:fs';
+import { AnimationMixer, LoopOnce } from 'three';
+import { die, loadWithThree as load, meshesByName, readObj, worldPositions } from './three_gltf.mjs';
 
 function times(gltf, animation, count) {
   if (animation === '-') return [0];
@@ -131,55 +37,6 @@ function times(gltf, animation, count) {
   return out;
 }
 
-// Every mesh three made for a glTF primitive, by the name bulge gives it.
-function meshesByName(gltf, json) {
-  const out = new Map();
-  gltf.scene.traverse((object) => {
-    if (!object.isMesh) return;
-    const association = gltf.parser.associations.get(object);
-    if (!association || association.meshes === undefined) return;
-    const mesh = json.meshes[association.meshes];
-    const name = `${mesh.name || `mesh${association.meshes}`}[${association.primitives ?? 0}]`;
-    out.set(name, object);
-  });
-  return out;
-}
-
-function readObj(file) {
-  let text;
-  try {
-    text = readFileSync(file, 'utf8');
-  } catch (e) {
-    die(`cannot read '${file}': ${e.message}`);
-  }
-  const objects = new Map();
-  let current = null;
-  for (const line of text.split('\n')) {
-    if (line.startsWith('o ')) {
-      current = [];
-      objects.set(line.slice(2), current);
-    } else if (line.startsWith('v ') && current) {
-      const [, x, y, z] = line.split(' ');
-      current.push(Number(x), Number(y), Number(z));
-    }
-  }
-  return objects;
-}
-
-function worldPositions(mesh) {
-  const count = mesh.geometry.attributes.position.count;
-  const out = new Float64Array(count * 3);
-  const v = new Vector3();
-  for (let i = 0; i < count; ++i) {
-    mesh.getVertexPosition(i, v);
-    v.applyMatrix4(mesh.matrixWorld);
-    out[3 * i] = v.x;
-    out[3 * i + 1] = v.y;
-    out[3 * i + 2] = v.z;
-  }
-  return out;
-}
-
 function numbered(pattern, index) {
   return pattern.replace(/#+/, (run) => String(index).padStart(run.length, '0'));
 }
@@ -187,9 +44,9 @@ function numbered(pattern, index) {
 async function compare(file, animation, count, pattern, limitText) {
   const absolute = limitText.startsWith('abs:');
   const limit = Number(absolute ? limitText.slice(4) : limitText);
-  const { gltf, json } = await load(file);
+  const { gltf } = await load(file);
   const instants = times(gltf, animation, count);
-  const meshes = meshesByName(gltf, json);
+  const meshes = meshesByName(gltf);
   const mixer = new AnimationMixer(gltf.scene);
   if (animation !== '-') {
     const action = mixer.clipAction(gltf.animations.find((c) => c.name === animation));
@@ -254,7 +111,7 @@ async function targets(baked, source, maxRatio) {
   const { gltf, json } = await load(baked);
   let sparse = 0;
   let checked = 0;
-  for (const [name, mesh] of meshesByName(gltf, json)) {
+  for (const [name, mesh] of meshesByName(gltf)) {
     const association = gltf.parser.associations.get(mesh);
     const primitive = json.meshes[association.meshes].primitives[association.primitives ?? 0];
     const names = json.meshes[association.meshes].extras?.targetNames ?? [];

@@ -33,39 +33,34 @@ std::optional<bulgekit::BulgeAttributes> currentAttributes(const bulgekit::Scene
 }
 
 int runAssign(const AssignOptions& options) {
-  // Taken before the scene is read, so that a save made meanwhile is seen at ours.
-  const std::optional<bulgekit::LoadedState> expected = sceneStateBeforeReading(options.scene);
-  if (!expected) return kExitUsage;
-  int failure_exit = kExitFaulty;
-  std::optional<bulgekit::SceneDocument> document =
-      loadSceneFile(options.scene, failure_exit, true);
-  if (!document) return failure_exit;
-  std::optional<ProjectCatalogue> catalogue = loadCatalogueForScene(options.project, options.scene);
-  if (!catalogue) return kExitUsage;
-  const bulgekit::Definition* definition =
-      bulgekit::findDefinition(catalogue->load.read.catalogue, options.code);
-  if (!definition) {
-    printError(
-        fmt::format("joint '{}': bulge code {} is not in the catalogue {}; `bulge list` "
-                    "shows the codes there are",
-                    options.joint, options.code, catalogue->lookup.file->path.string()));
-    return kExitFaulty;
-  }
-  bulgekit::BulgeAttributes attributes =
-      currentAttributes(*document, options.joint).value_or(bulgekit::BulgeAttributes{});
-  attributes.code = options.code;
-  if (options.factor) attributes.factor = *options.factor;
-  if (options.angle) attributes.angle = *options.angle;
-  if (options.mirror) attributes.mirror = true;
-  if (options.driver) attributes.driver = *options.driver;
-  if (std::optional<bulgekit::Diagnostic> error =
-          bulgekit::assignBulge(*document, options.joint, attributes)) {
-    printError(error->message);
-    return kExitFaulty;
-  }
-  if (!saveSceneKeepingBackup(*document, options.scene, *expected, failure_exit)) {
-    return failure_exit;
-  }
+  std::optional<ProjectCatalogue> catalogue;
+  const bulgekit::Definition* definition = nullptr;
+  bulgekit::BulgeAttributes attributes;
+  const int exit_code = editSceneFile(options.scene, [&](bulgekit::SceneDocument& document) {
+    catalogue = loadCatalogueForScene(options.project, options.scene);
+    if (!catalogue) return kExitUsage;
+    definition = bulgekit::findDefinition(catalogue->load.read.catalogue, options.code);
+    if (!definition) {
+      printError(
+          fmt::format("joint '{}': bulge code {} is not in the catalogue {}; `bulge list` "
+                      "shows the codes there are",
+                      options.joint, options.code, catalogue->lookup.file->path.string()));
+      return kExitFaulty;
+    }
+    attributes = currentAttributes(document, options.joint).value_or(bulgekit::BulgeAttributes{});
+    attributes.code = options.code;
+    if (options.factor) attributes.factor = *options.factor;
+    if (options.angle) attributes.angle = *options.angle;
+    if (options.mirror) attributes.mirror = true;
+    if (options.driver) attributes.driver = *options.driver;
+    if (std::optional<bulgekit::Diagnostic> error =
+            bulgekit::assignBulge(document, options.joint, attributes)) {
+      printError(error->message);
+      return kExitFaulty;
+    }
+    return kExitOk;
+  });
+  if (exit_code != kExitOk) return exit_code;
   std::cout << fmt::format(
       "{}: joint '{}' now bulges with \"{}\" (code {}), factor {}, full at {} "
       "degrees{}{}\n",

@@ -17,11 +17,9 @@ struct CheckOptions {
 };
 
 int runCheck(const CheckOptions& options) {
-  const std::optional<std::string> file = catalogueToRead(options.file, options.project);
-  if (!file) return kExitUsage;
-  LoadedCatalogue loaded = loadCatalogueFile(*file);
-  if (!loaded.ok) return kExitUsage;
-  printDiagnostics(loaded.display_name, loaded.read.diagnostics);
+  const std::optional<LoadedCatalogue> read = readCatalogueToRead(options.file, options.project);
+  if (!read) return kExitUsage;
+  const LoadedCatalogue& loaded = *read;
   if (options.json) {
     nlohmann::ordered_json summary = {
         {"file", loaded.display_name},
@@ -47,8 +45,7 @@ void setupCheck(CLI::App& app) {
       "Without FILE, the project's catalogue (--project, $BULGE_PROJECT, the nearest\n"
       "misc_data/ above).\n\n"
       "Example:\n  bulge check misc_data/bulge_types\n  cat bulge_types | bulge check - --json");
-  command->add_option("FILE", options->file,
-                      "The bulge_types file, or - for stdin (default: the project's catalogue)");
+  addCatalogueFileArgument(command, options->file);
   command->add_flag("--json", options->json,
                     "Also print {\"file\",\"definitions\",\"skipped\",\"diagnostics\"} as JSON on "
                     "stdout");

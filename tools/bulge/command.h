@@ -38,6 +38,7 @@ void printDiagnostics(std::string_view file, const std::vector<bulgekit::Diagnos
 // A catalogue file read and parsed, or the I/O error already printed.
 struct LoadedCatalogue {
   bool ok = false;           // false: the file could not be read (exit 2)
+  std::string path;          // the file read, "-" for stdin
   std::string display_name;  // what diagnostics call the file ("<stdin>" for -)
   std::string text;
   bulgekit::ReadResult read;

@@ -26,6 +26,7 @@ void printDiagnostics(std::string_view file, const std::vector<bulgekit::Diagnos
 
 LoadedCatalogue loadCatalogueFile(const std::string& path) {
   LoadedCatalogue loaded;
+  loaded.path = path;
   loaded.display_name = path == "-" ? "<stdin>" : path;
   bulgekit::FileRead file = bulgekit::readFile(path);
   if (!file.contents) {

@@ -186,6 +186,16 @@ void reportPreserved(const bulgekit::CatalogueFile& file, std::size_t preserved)
 
 namespace {
 
+// Whether an edit that did not go through was refused (or invalid), the refusal then
+// printed: such an edit exits kExitFaulty, a failed one kExitUsage.
+bool reportRefusal(bulgekit::EditStatus status, const std::string& message) {
+  if (status != bulgekit::EditStatus::kRefused && status != bulgekit::EditStatus::kInvalid) {
+    return false;
+  }
+  printError(fmt::format("refused: {}; nothing was changed", message));
+  return true;
+}
+
 // Prints what a journalled edit read and did; kExitOk when it succeeded.
 int reportProjectEdit(const EditTarget& target, const bulgekit::ProjectEditResult& result) {
   reportRecovery(result.recovery);
@@ -194,17 +204,11 @@ int reportProjectEdit(const EditTarget& target, const bulgekit::ProjectEditResul
     printError(
         fmt::format("{}: {}", bulgekit::severityName(diagnostic.severity), diagnostic.message));
   }
-  switch (result.status) {
-    case bulgekit::EditStatus::kSaved:
-    case bulgekit::EditStatus::kUnchanged:
-      return kExitOk;
-    case bulgekit::EditStatus::kRefused:
-    case bulgekit::EditStatus::kInvalid:
-      printError(fmt::format("refused: {}; nothing was changed", result.message));
-      return kExitFaulty;
-    case bulgekit::EditStatus::kFailed:
-      break;
+  if (result.status == bulgekit::EditStatus::kSaved ||
+      result.status == bulgekit::EditStatus::kUnchanged) {
+    return kExitOk;
   }
+  if (reportRefusal(result.status, result.message)) return kExitFaulty;
   for (const std::string& note : result.notes) printError(note);
   printError("error: " + result.message);
   return kExitUsage;
@@ -278,22 +282,38 @@ int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes) {
   }
   bulgekit::EditResult result = bulgekit::editCatalogue(target.file, edit);
   reportLoad(target.file, result.load);
-  switch (result.status) {
-    case bulgekit::EditStatus::kSaved:
-    case bulgekit::EditStatus::kUnchanged:
-      for (const std::string& warning : report.warnings) printError("warning: " + warning);
-      for (const std::string& warning : result.warnings) printError("warning: " + warning);
-      reportPreserved(target.file, result.preserved_skipped);
-      return spec.done(report, result);
-    case bulgekit::EditStatus::kRefused:
-    case bulgekit::EditStatus::kInvalid:
-      printError(fmt::format("refused: {}; nothing was changed", result.message));
-      return kExitFaulty;
-    case bulgekit::EditStatus::kFailed:
-      break;
+  if (result.status == bulgekit::EditStatus::kSaved ||
+      result.status == bulgekit::EditStatus::kUnchanged) {
+    for (const std::string& warning : report.warnings) printError("warning: " + warning);
+    for (const std::string& warning : result.warnings) printError("warning: " + warning);
+    reportPreserved(target.file, result.preserved_skipped);
+    return spec.done(report, result);
   }
+  if (reportRefusal(result.status, result.message)) return kExitFaulty;
   printError(result.message);
   return kExitUsage;
+}
+
+std::optional<DefinitionEdit> startDefinitionEdit(const std::string& code,
+                                                  const ProjectOptions& project, int& exit_code) {
+  const CodeArgument argument = parseCode(code, "CODE");
+  if (!argument.code) {
+    exit_code = argument.exit_code;
+    return std::nullopt;
+  }
+  std::optional<EditTarget> target = lookUpEditTarget(project);
+  if (!target) {
+    exit_code = kExitUsage;
+    return std::nullopt;
+  }
+  DefinitionEdit edit{*argument.code, std::move(*target), {}};
+  edit.spec.touched_codes = {edit.code};
+  return edit;
+}
+
+std::string definitionName(const bulgekit::Catalogue& catalogue, std::int32_t code) {
+  const bulgekit::Definition* definition = bulgekit::findDefinition(catalogue, code);
+  return definition ? definition->name : std::string();
 }
 
 namespace {

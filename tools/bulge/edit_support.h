@@ -100,6 +100,22 @@ struct EditSpec {
 };
 int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes);
 
+// The start of an edit of the one definition a CODE argument names (rename, rm):
+// CODE parsed by parseCode(), the catalogue looked up by lookUpEditTarget(), and a
+// spec whose touched_codes is that code, for the command to complete and pass to
+// runCatalogueEdit(). nullopt when either fails: the error has been printed and
+// `exit_code` says how to exit.
+struct DefinitionEdit {
+  std::int32_t code = 0;
+  EditTarget target;
+  EditSpec spec;
+};
+std::optional<DefinitionEdit> startDefinitionEdit(const std::string& code,
+                                                  const ProjectOptions& project, int& exit_code);
+
+// The name of the definition `code` in `catalogue`; empty when there is none.
+std::string definitionName(const bulgekit::Catalogue& catalogue, std::int32_t code);
+
 // Prints what the load inside an edit saw (diagnostics, default installed,
 // leftover temporary files removed, errlog trouble) on stderr.
 void reportLoad(const bulgekit::CatalogueFile& file, const bulgekit::LoadResult& load);

@@ -19,11 +19,9 @@ struct FmtOptions {
 };
 
 int runFmt(const FmtOptions& options) {
-  const std::optional<std::string> file = catalogueToRead(options.file, options.project);
-  if (!file) return kExitUsage;
-  LoadedCatalogue loaded = loadCatalogueFile(*file);
-  if (!loaded.ok) return kExitUsage;
-  printDiagnostics(loaded.display_name, loaded.read.diagnostics);
+  const std::optional<LoadedCatalogue> read = readCatalogueToRead(options.file, options.project);
+  if (!read) return kExitUsage;
+  const LoadedCatalogue& loaded = *read;
   const std::string canonical = bulgekit::writeCatalogue(loaded.read.catalogue);
   if (options.check) {
     if (const std::size_t skipped = loaded.read.catalogue.skipped.size(); skipped > 0) {
@@ -41,7 +39,7 @@ int runFmt(const FmtOptions& options) {
     std::cout << canonical;
     return exitCodeFor(loaded.read);
   }
-  if (*file == "-") {
+  if (loaded.path == "-") {
     printError("-i needs a file, not standard input");
     return kExitUsage;
   }
@@ -65,7 +63,8 @@ int runFmt(const FmtOptions& options) {
     return kExitFaulty;
   }
   if (canonical == loaded.text) return kExitOk;
-  if (std::string error = bulgekit::writeFileAtomically(*file, canonical, *file + ".bak");
+  if (std::string error =
+          bulgekit::writeFileAtomically(loaded.path, canonical, loaded.path + ".bak");
       !error.empty()) {
     printError(error);
     return kExitUsage;
@@ -84,8 +83,7 @@ void setupFmt(CLI::App& app) {
       "Without FILE, the project's catalogue (--project, $BULGE_PROJECT, the nearest\n"
       "misc_data/ above).\n\n"
       "Example:\n  bulge fmt misc_data/bulge_types --check\n  bulge fmt misc_data/bulge_types -i");
-  command->add_option("FILE", options->file,
-                      "The bulge_types file, or - for stdin (default: the project's catalogue)");
+  addCatalogueFileArgument(command, options->file);
   CLI::Option* in_place =
       command->add_flag("-i,--in-place", options->in_place, "Rewrite the file in place");
   command->add_flag("--check", options->check, "Exit 1 when the file is not canonical")

@@ -44,11 +44,9 @@ void printTable(const bulgekit::Catalogue& catalogue) {
 }
 
 int runList(const ListOptions& options) {
-  const std::optional<std::string> file = catalogueToRead(options.file, options.project);
-  if (!file) return kExitUsage;
-  LoadedCatalogue loaded = loadCatalogueFile(*file);
-  if (!loaded.ok) return kExitUsage;
-  printDiagnostics(loaded.display_name, loaded.read.diagnostics);
+  const std::optional<LoadedCatalogue> read = readCatalogueToRead(options.file, options.project);
+  if (!read) return kExitUsage;
+  const LoadedCatalogue& loaded = *read;
   if (options.json) {
     std::cout << bulgekit::listingToJson(loaded.read.catalogue, loaded.read.diagnostics) << '\n';
   } else {
@@ -67,8 +65,7 @@ void setupList(CLI::App& app) {
       "Without FILE, the project's catalogue (--project, $BULGE_PROJECT, the nearest\n"
       "misc_data/ above).\n\n"
       "Example:\n  bulge list misc_data/bulge_types\n  bulge list misc_data/bulge_types --json");
-  command->add_option("FILE", options->file,
-                      "The bulge_types file, or - for stdin (default: the project's catalogue)");
+  addCatalogueFileArgument(command, options->file);
   command->add_flag("--json", options->json, "Print {\"bulges\":[...],\"diagnostics\":[...]}");
   addProjectOptions(command, options->project);
   command->callback([options] { exitCode() = runList(*options); });

@@ -50,6 +50,21 @@ std::optional<std::string> catalogueToRead(const std::string& file, const Projec
   return lookup->file->path.string();
 }
 
+std::optional<LoadedCatalogue> readCatalogueToRead(const std::string& file,
+                                                   const ProjectOptions& options) {
+  const std::optional<std::string> path = catalogueToRead(file, options);
+  if (!path) return std::nullopt;
+  LoadedCatalogue loaded = loadCatalogueFile(*path);
+  if (!loaded.ok) return std::nullopt;
+  printDiagnostics(loaded.display_name, loaded.read.diagnostics);
+  return loaded;
+}
+
+void addCatalogueFileArgument(CLI::App* command, std::string& file) {
+  command->add_option("FILE", file,
+                      "The bulge_types file, or - for stdin (default: the project's catalogue)");
+}
+
 bool reportRecovery(const bulgekit::RecoveryReport& recovery) {
   for (const std::string& note : recovery.notes) printError(note);
   if (recovery.error) {

@@ -10,6 +10,7 @@
 
 #include "bulgekit/journal.h"
 #include "bulgekit/project.h"
+#include "command.h"
 
 namespace bulge {
 
@@ -36,6 +37,15 @@ std::optional<bulgekit::CatalogueLookup> lookUpCatalogue(
 // misc_data/). FILE together with --project or --catalogue is a usage error.
 // Prints the error and returns nullopt when no catalogue can be named.
 std::optional<std::string> catalogueToRead(const std::string& file, const ProjectOptions& options);
+
+// The catalogue of catalogueToRead() read and parsed (loadCatalogueFile()), its
+// diagnostics printed on stderr. nullopt, with the error printed, when it cannot be
+// named or read: the command then exits kExitUsage.
+std::optional<LoadedCatalogue> readCatalogueToRead(const std::string& file,
+                                                   const ProjectOptions& options);
+
+// Adds the optional FILE argument of a reading command (check, list, show, fmt).
+void addCatalogueFileArgument(CLI::App* command, std::string& file);
 
 // Prints what recoverProject() did, one line each, on stderr. False when it failed.
 bool reportRecovery(const bulgekit::RecoveryReport& recovery);

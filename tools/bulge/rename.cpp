@@ -18,31 +18,29 @@ struct RenameOptions {
 };
 
 int runRename(const RenameOptions& options) {
-  const CodeArgument code = parseCode(options.code, "CODE");
-  if (!code.code) return code.exit_code;
-  const std::optional<EditTarget> target = lookUpEditTarget(options.project);
-  if (!target) return kExitUsage;
-  EditSpec spec;
-  spec.touched_codes = {*code.code};
-  spec.change = fmt::format("renaming bulge {} to \"{}\"", *code.code, options.name);
+  int exit_code = kExitOk;
+  std::optional<DefinitionEdit> edit =
+      startDefinitionEdit(options.code, options.project, exit_code);
+  if (!edit) return exit_code;
+  const std::int32_t code = edit->code;
+  EditSpec& spec = edit->spec;
+  spec.change = fmt::format("renaming bulge {} to \"{}\"", code, options.name);
   std::string old_name;
   spec.apply = [&](bulgekit::Catalogue& catalogue) {
-    if (const bulgekit::Definition* definition = bulgekit::findDefinition(catalogue, *code.code)) {
-      old_name = definition->name;
-    }
-    return bulgekit::renameDefinition(catalogue, *code.code, options.name);
+    old_name = definitionName(catalogue, code);
+    return bulgekit::renameDefinition(catalogue, code, options.name);
   };
   spec.done = [&](const bulgekit::EditReport&, const bulgekit::EditResult& result) {
     if (result.status == bulgekit::EditStatus::kUnchanged) {
-      std::cout << fmt::format("bulge {} is already named \"{}\"; nothing changed\n", *code.code,
+      std::cout << fmt::format("bulge {} is already named \"{}\"; nothing changed\n", code,
                                options.name);
     } else {
-      std::cout << fmt::format("renamed bulge {} from \"{}\" to \"{}\" in {}\n", *code.code,
-                               old_name, options.name, target->file.path.string());
+      std::cout << fmt::format("renamed bulge {} from \"{}\" to \"{}\" in {}\n", code, old_name,
+                               options.name, edit->target.file.path.string());
     }
     return kExitOk;
   };
-  return runCatalogueEdit(*target, spec, options.yes);
+  return runCatalogueEdit(edit->target, spec, options.yes);
 }
 
 void setupRename(CLI::App& app) {

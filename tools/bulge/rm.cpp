@@ -17,26 +17,24 @@ struct RmOptions {
 };
 
 int runRm(const RmOptions& options) {
-  const CodeArgument code = parseCode(options.code, "CODE");
-  if (!code.code) return code.exit_code;
-  const std::optional<EditTarget> target = lookUpEditTarget(options.project);
-  if (!target) return kExitUsage;
-  EditSpec spec;
-  spec.touched_codes = {*code.code};
-  spec.change = fmt::format("removing bulge {}", *code.code);
+  int exit_code = kExitOk;
+  std::optional<DefinitionEdit> edit =
+      startDefinitionEdit(options.code, options.project, exit_code);
+  if (!edit) return exit_code;
+  const std::int32_t code = edit->code;
+  EditSpec& spec = edit->spec;
+  spec.change = fmt::format("removing bulge {}", code);
   std::string name;
   spec.apply = [&](bulgekit::Catalogue& catalogue) {
-    if (const bulgekit::Definition* definition = bulgekit::findDefinition(catalogue, *code.code)) {
-      name = definition->name;
-    }
-    return bulgekit::removeDefinition(catalogue, *code.code);
+    name = definitionName(catalogue, code);
+    return bulgekit::removeDefinition(catalogue, code);
   };
   spec.done = [&](const bulgekit::EditReport&, const bulgekit::EditResult&) {
-    std::cout << fmt::format("removed bulge \"{}\" (code {}) from {}\n", name, *code.code,
-                             target->file.path.string());
+    std::cout << fmt::format("removed bulge \"{}\" (code {}) from {}\n", name, code,
+                             edit->target.file.path.string());
     return kExitOk;
   };
-  return runCatalogueEdit(*target, spec, options.yes);
+  return runCatalogueEdit(edit->target, spec, options.yes);
 }
 
 void setupRm(CLI::App& app) {

@@ -52,6 +52,19 @@ bool saveSceneKeepingBackup(const bulgekit::SceneDocument& document, const std::
   return false;
 }
 
+int editSceneFile(const std::string& path,
+                  const std::function<int(bulgekit::SceneDocument& document)>& edit) {
+  // Taken before the scene is read, so that a save made meanwhile is seen at ours.
+  const std::optional<bulgekit::LoadedState> expected = sceneStateBeforeReading(path);
+  if (!expected) return kExitUsage;
+  int failure_exit = kExitFaulty;
+  std::optional<bulgekit::SceneDocument> document = loadSceneFile(path, failure_exit, true);
+  if (!document) return failure_exit;
+  if (const int exit_code = edit(*document); exit_code != kExitOk) return exit_code;
+  if (!saveSceneKeepingBackup(*document, path, *expected, failure_exit)) return failure_exit;
+  return kExitOk;
+}
+
 std::optional<int> chooseAnimation(const bulgekit::SceneDocument& document,
                                    const std::string& key) {
   if (key.empty()) return bulgekit::animations(document).empty() ? -1 : 0;

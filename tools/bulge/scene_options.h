@@ -2,6 +2,7 @@
 // diagnostics printed, and the catalogue its joints' codes refer to.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -37,6 +38,15 @@ std::optional<bulgekit::LoadedState> sceneStateBeforeReading(const std::string& 
 // save, kExitUsage for a system error.
 bool saveSceneKeepingBackup(const bulgekit::SceneDocument& document, const std::string& path,
                             const bulgekit::LoadedState& expected, int& failure_exit);
+
+// An edit of a scene the user owns (assign, unassign): SCENE's state taken
+// (sceneStateBeforeReading()), SCENE read keeping bad joint attributes so that they
+// can be repaired (loadSceneFile()), changed by `edit`, and saved with
+// saveSceneKeepingBackup(). `edit` returns kExitOk to save, or else the exit code,
+// its error printed, to stop with nothing saved. Returns kExitOk once saved, else
+// the exit code (the error printed).
+int editSceneFile(const std::string& path,
+                  const std::function<int(bulgekit::SceneDocument& document)>& edit);
 
 // The animation named by NAME|INDEX, the first one when empty, -1 when the
 // scene has none. Prints the error and returns nullopt for an unknown name.

@@ -24,12 +24,10 @@ int runShow(const ShowOptions& options) {
     printError("show: give the KEY (a code or a name) of the definition to show");
     return kExitUsage;
   }
-  const std::optional<std::string> file =
-      catalogueToRead(key_only ? std::string() : options.file, options.project);
-  if (!file) return kExitUsage;
-  LoadedCatalogue loaded = loadCatalogueFile(*file);
-  if (!loaded.ok) return kExitUsage;
-  printDiagnostics(loaded.display_name, loaded.read.diagnostics);
+  const std::optional<LoadedCatalogue> read =
+      readCatalogueToRead(key_only ? std::string() : options.file, options.project);
+  if (!read) return kExitUsage;
+  const LoadedCatalogue& loaded = *read;
   const bulgekit::Definition* definition = bulgekit::findDefinition(loaded.read.catalogue, key);
   if (!definition) {
     printError("no bulge with the code or name '" + key + "' in " + loaded.display_name);
@@ -56,8 +54,7 @@ void setupShow(CLI::App& app) {
       "Example:\n  bulge show 5\n  bulge show misc_data/bulge_types 5\n  bulge show "
       "misc_data/bulge_types Biceps "
       "--json");
-  command->add_option("FILE", options->file,
-                      "The bulge_types file, or - for stdin (default: the project's catalogue)");
+  addCatalogueFileArgument(command, options->file);
   command->add_option("KEY", options->key, "The definition's code or name");
   command->add_flag("--json", options->json, "Print the definition as JSON");
   addProjectOptions(command, options->project);

@@ -14,21 +14,15 @@ struct UnassignOptions {
 };
 
 int runUnassign(const UnassignOptions& options) {
-  // Taken before the scene is read, so that a save made meanwhile is seen at ours.
-  const std::optional<bulgekit::LoadedState> expected = sceneStateBeforeReading(options.scene);
-  if (!expected) return kExitUsage;
-  int failure_exit = kExitFaulty;
-  std::optional<bulgekit::SceneDocument> document =
-      loadSceneFile(options.scene, failure_exit, true);
-  if (!document) return failure_exit;
-  if (std::optional<bulgekit::Diagnostic> error =
-          bulgekit::unassignBulge(*document, options.joint)) {
-    printError(error->message);
-    return kExitFaulty;
-  }
-  if (!saveSceneKeepingBackup(*document, options.scene, *expected, failure_exit)) {
-    return failure_exit;
-  }
+  const int exit_code = editSceneFile(options.scene, [&](bulgekit::SceneDocument& document) {
+    if (std::optional<bulgekit::Diagnostic> error =
+            bulgekit::unassignBulge(document, options.joint)) {
+      printError(error->message);
+      return kExitFaulty;
+    }
+    return kExitOk;
+  });
+  if (exit_code != kExitOk) return exit_code;
   std::cout << options.scene << ": joint '" << options.joint << "' has no bulge now\n";
   return kExitOk;
 }
