@@ -16,14 +16,9 @@
 namespace bulgekit {
 namespace {
 
+using bulgekit::testing::defaultCatalogue;
 using bulgekit::testing::makeScratchDir;
 using bulgekit::testing::runCommand;
-
-Catalogue defaultCatalogue() {
-  ReadResult read = readCatalogue(defaultCatalogueText());
-  EXPECT_TRUE(read.ok());
-  return read.catalogue;
-}
 
 SceneDocument bulgedArm(std::int32_t code = 2) {
   SceneDocument scene = makeDemoArmScene();
@@ -32,6 +27,18 @@ SceneDocument bulgedArm(std::int32_t code = 2) {
   attributes.angle = 90;
   EXPECT_FALSE(assignBulge(scene, "shoulder", attributes).has_value());
   return scene;
+}
+
+// SCENE bound for deforming, and a copy of it baked, both with `catalogue`.
+struct BindAndBake {
+  CharacterBind bind;
+  SceneDocument baked;
+  BakeResult bake;
+};
+BindAndBake bindAndBake(const SceneDocument& scene, const Catalogue& catalogue) {
+  BindAndBake out{bindCharacter(scene, catalogue), scene, {}};
+  out.bake = bakeCharacter(out.baked, catalogue);
+  return out;
 }
 
 // Linear blend skinning written out plainly, in double precision, from the
@@ -120,10 +127,8 @@ TEST(Character, FramesBindDeformsAsTheBakeBindWithoutDenseDeltas) {
 TEST(Character, BakeAgreesWithDeformAtEveryKeyframe) {
   SceneDocument scene = bulgedArm();
   const Catalogue catalogue = defaultCatalogue();
-  CharacterBind bind = bindCharacter(scene, catalogue);
+  auto [bind, baked, bake] = bindAndBake(scene, catalogue);
   ASSERT_TRUE(bind.ok());
-  SceneDocument baked = scene;
-  BakeResult bake = bakeCharacter(baked, catalogue);
   ASSERT_TRUE(bake.ok());
   ASSERT_EQ(bake.targets.size(), 1u);
   EXPECT_EQ(bake.targets[0].joint, "shoulder");
@@ -208,10 +213,8 @@ double largestWeightError(const SceneDocument& source, const SceneDocument& bake
 TEST(Character, BakedWeightsStayWithinToleranceBetweenKeys) {
   SceneDocument scene = bulgedArm();
   const Catalogue catalogue = defaultCatalogue();
-  CharacterBind bind = bindCharacter(scene, catalogue);
+  auto [bind, baked, bake] = bindAndBake(scene, catalogue);
   ASSERT_TRUE(bind.ok());
-  SceneDocument baked = scene;
-  BakeResult bake = bakeCharacter(baked, catalogue);
   ASSERT_TRUE(bake.ok());
   ASSERT_EQ(bake.channels.size(), 1u);
   EXPECT_EQ(bake.channels[0].animation, "elbow_bend");
@@ -249,10 +252,8 @@ TEST(Character, BakeFollowsAStepSampler) {
   ASSERT_TRUE(loaded.document.has_value());
   SceneDocument scene = std::move(*loaded.document);
   const Catalogue catalogue = defaultCatalogue();
-  CharacterBind bind = bindCharacter(scene, catalogue);
+  auto [bind, baked, bake] = bindAndBake(scene, catalogue);
   ASSERT_TRUE(bind.ok());
-  SceneDocument baked = scene;
-  BakeResult bake = bakeCharacter(baked, catalogue);
   ASSERT_TRUE(bake.ok());
   EXPECT_LE(largestWeightError(scene, baked, bind.character, 1000), 0.001 + 1e-6);
 }

@@ -18,12 +18,14 @@
 #include "bulgekit/scene.h"
 #include "bulgekit/scene_render.h"
 #include "png_decode.h"
+#include "test_support.h"
 
 namespace bulgekit {
 namespace {
 
 using Decoded = testing::DecodedPng;
 using testing::decodePng;
+using testing::defaultCatalogue;
 
 Decoded decodeRender(const Image& image) {
   const PngResult png = encodePng(image);
@@ -280,10 +282,6 @@ TEST(Render, CompareHasThreePanelsAndTintsOnlyTheBulgedOne) {
 }
 
 // The scene glue, on the built-in demo arm.
-Catalogue defaultCatalogue() {
-  return readCatalogue(defaultCatalogueText()).catalogue;
-}
-
 TEST(RenderScene, RefusesASceneWithNoMesh) {
   const SceneDocument empty;
   const SceneRenderResult result = renderScene(empty, defaultCatalogue());

@@ -25,14 +25,9 @@ namespace {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
+using bulgekit::testing::defaultCatalogue;
 using bulgekit::testing::makeScratchDir;
 using bulgekit::testing::runCommand;
-
-Catalogue defaultCatalogue() {
-  ReadResult read = readCatalogue(defaultCatalogueText());
-  EXPECT_TRUE(read.ok());
-  return read.catalogue;
-}
 
 Json readJson(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);

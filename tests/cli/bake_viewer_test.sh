@@ -9,17 +9,10 @@
 # skinned mesh node is rotated. BULGE, SOURCE_DIR and WORK_ROOT come from CTest.
 set -uo pipefail
 source "$SOURCE_DIR/tests/cli/lib.sh"
-work="$WORK_ROOT/bake_viewer"
-rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
+fresh_work bake_viewer
 three="$SOURCE_DIR/tests/tools/three_check.mjs"
-validator="$SOURCE_DIR/tests/tools/validate_gltf.mjs"
 instants=200
 
-# validates FILE [--warnings-are-errors]: no errors (and no warnings when asked).
-validates() {
-  run node "$validator" "$@"
-  [ "$status" -eq 0 ] || fail "the Khronos validator rejects $1: $out $err"
-}
 
 # matches_three SCENE BAKED LIMIT [COUNT]: every animation of BAKED, played by three.js to
 # COUNT instants (default $instants), is within LIMIT of `bulge deform SCENE` (a fraction

@@ -6,10 +6,6 @@
 # The faults of saving and the concurrency test are in editing_faults_test.sh.
 set -u
 : "${BULGE:?BULGE must name the bulge binary}" "${SOURCE_DIR:?}" "${WORK_ROOT:?}"
-if [ -f "$SOURCE_DIR/tests/cli/lib.sh" ]; then
-  # shellcheck source=/dev/null
-  source "$SOURCE_DIR/tests/cli/lib.sh"
-fi
 # shellcheck source=editing_lib.sh
 source "$SOURCE_DIR/tests/cli/editing_lib.sh"
 ed_setup editing_cli

@@ -3,10 +3,6 @@
 # the catalogue ends with all 400 new definitions, every code unique, valid.
 set -u
 : "${BULGE:?BULGE must name the bulge binary}" "${SOURCE_DIR:?}" "${WORK_ROOT:?}"
-if [ -f "$SOURCE_DIR/tests/cli/lib.sh" ]; then
-  # shellcheck source=/dev/null
-  source "$SOURCE_DIR/tests/cli/lib.sh"
-fi
 # shellcheck source=editing_lib.sh
 source "$SOURCE_DIR/tests/cli/editing_lib.sh"
 ed_setup editing_concurrency

@@ -2,6 +2,10 @@
 # alone. Every name starts with ed_ so that they sit beside tests/cli/lib.sh.
 # Each check counts; ed_finish exits 1 when any failed.
 
+# The editing tests use lib.sh's assertions beside their own counted checks.
+# shellcheck source=lib.sh
+source "$SOURCE_DIR/tests/cli/lib.sh"
+
 unset BULGE_PROJECT BULGEKIT_FAULT
 
 ED_FAILURES=0

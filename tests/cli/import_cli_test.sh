@@ -7,8 +7,7 @@
 # WORK_ROOT come from CTest.
 set -uo pipefail
 source "$SOURCE_DIR/tests/cli/lib.sh"
-work="$WORK_ROOT/import_cli"
-rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
+fresh_work import_cli
 models=/usr/share/assimp/models
 compare="$SOURCE_DIR/tests/tools/compare_meshes.py"
 validate() {  # validate FILE: no validator errors

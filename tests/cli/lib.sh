@@ -70,6 +70,19 @@ assert_exit() {
   fi
 }
 
+# fresh_work NAME: $work set to an empty folder $WORK_ROOT/NAME, and made the current one.
+fresh_work() {
+  work="$WORK_ROOT/$1"
+  rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
+}
+
+# validates FILE [--warnings-are-errors]: the Khronos validator finds no error in FILE (and
+# no warning when asked).
+validates() {
+  run node "$SOURCE_DIR/tests/tools/validate_gltf.mjs" "$@"
+  [ "$status" -eq 0 ] || fail "the Khronos validator rejects $1: $out $err"
+}
+
 # bcn_character PROJECT [FILE]: a new project PROJECT holding Debian's BCN_Epileptic
 # character (assimp-testmodels) as FILE (default PROJECT/BCN_Epileptic.glb), converted by
 # assimp as the real-character test in tests/character_test.cpp does; sets $character to FILE.

@@ -6,14 +6,8 @@
 # come from CTest.
 set -uo pipefail
 source "$SOURCE_DIR/tests/cli/lib.sh"
-work="$WORK_ROOT/rebake"
-rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
+fresh_work rebake
 validator="$SOURCE_DIR/tests/tools/validate_gltf.mjs"
-
-validates() {
-  run node "$validator" "$1" --warnings-are-errors
-  [ "$status" -eq 0 ] || fail "the Khronos validator rejects $1: $out $err"
-}
 
 # validates_all FILE...: each file, two validators at once (each takes seconds to start).
 validates_all() {

@@ -6,9 +6,7 @@
 # here. BULGE, SOURCE_DIR and WORK_ROOT come from CTest.
 set -uo pipefail
 source "$SOURCE_DIR/tests/cli/lib.sh"
-work="$WORK_ROOT/rebake_slurm"
-rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
-validator="$SOURCE_DIR/tests/tools/validate_gltf.mjs"
+fresh_work rebake_slurm
 
 skip() {
   echo "SKIP: $*" >&2
@@ -138,7 +136,6 @@ python3 -c 'import json, sys; j = json.load(sys.stdin); assert j["stale"] == 0 a
   <<<"$out" || fail "after the array, every bake is fresh: $out"
 sha256sum -c --quiet "$work/e.sha" || fail "e (code 5) was baked again"
 for name in a b c d; do
-  run node "$validator" "proj/out/${name}_bulged.glb" --warnings-are-errors
-  [ "$status" -eq 0 ] || fail "the Khronos validator rejects ${name}_bulged.glb: $out $err"
+  validates "proj/out/${name}_bulged.glb" --warnings-are-errors
 done
 echo "rebake_slurm_test: ok"

@@ -9,10 +9,8 @@
 # BULGE, SOURCE_DIR and WORK_ROOT come from CTest.
 set -uo pipefail
 source "$SOURCE_DIR/tests/cli/lib.sh"
-work="$WORK_ROOT/runtime_three"
-rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
+fresh_work runtime_three
 check="$SOURCE_DIR/tests/tools/runtime_check.mjs"
-validator="$SOURCE_DIR/tests/tools/validate_gltf.mjs"
 limit=0.001
 
 # matches POSED_AS BAKED SCENE CASE [CLIPS]: the runtime's pose of BAKED is bulge deform's.
@@ -28,8 +26,7 @@ matches() {
 assert_exit 0 "$BULGE" demo "$work/demo"
 arm="$work/demo/wire/arm.gltf"
 arm_baked="$work/demo/out/arm_bulged.glb"
-run node "$validator" "$arm_baked" --warnings-are-errors
-[ "$status" -eq 0 ] || fail "the Khronos validator rejects the demo's bake: $out $err"
+validates "$arm_baked" --warnings-are-errors
 # The poses go into the scene the demo baked (its own clips do not matter to them).
 matches arm_random "$arm_baked" "$arm" random
 matches arm_blend "$arm_baked" "$arm" blend
@@ -77,8 +74,7 @@ assert_contains "$err" "version 1" "the refusal says which version the runtime r
 bcn_character "$work/p"
 bulge_bcn_limbs "$character"
 assert_exit 0 "$BULGE" bake "$character" -o "$work/BCN_Epileptic_bulged.glb"
-run node "$validator" "$work/BCN_Epileptic_bulged.glb"
-[ "$status" -eq 0 ] || fail "the Khronos validator rejects the bake of BCN_Epileptic: $out $err"
+validates "$work/BCN_Epileptic_bulged.glb"
 matches bcn_random "$work/BCN_Epileptic_bulged.glb" "$character" random
 matches bcn_blend "$work/BCN_Epileptic_bulged.glb" "$character" blend
 

@@ -1,5 +1,6 @@
 #include "test_support.h"
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdlib>
@@ -7,6 +8,12 @@
 #include <sstream>
 
 namespace bulgekit::testing {
+
+Catalogue defaultCatalogue() {
+  ReadResult read = readCatalogue(defaultCatalogueText());
+  EXPECT_TRUE(read.ok());
+  return read.catalogue;
+}
 
 std::filesystem::path testDataDir() {
   return std::filesystem::path(BULGEKIT_SOURCE_DIR) / "tests" / "data";

@@ -4,7 +4,13 @@
 #include <filesystem>
 #include <string>
 
+#include "bulgekit/format.h"
+
 namespace bulgekit::testing {
+
+// The catalogue `bulge init` writes (defaultCatalogueText()), parsed; a test that uses it
+// fails when it does not read cleanly.
+Catalogue defaultCatalogue();
 
 // The repository's tests/data folder.
 std::filesystem::path testDataDir();
