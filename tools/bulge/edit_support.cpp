@@ -294,21 +294,16 @@ int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes) {
   return kExitUsage;
 }
 
-std::optional<DefinitionEdit> startDefinitionEdit(const std::string& code,
-                                                  const ProjectOptions& project, int& exit_code) {
+int runDefinitionEdit(const std::string& code, const ProjectOptions& project, bool yes,
+                      const DescribeDefinitionEdit& describe) {
   const CodeArgument argument = parseCode(code, "CODE");
-  if (!argument.code) {
-    exit_code = argument.exit_code;
-    return std::nullopt;
-  }
-  std::optional<EditTarget> target = lookUpEditTarget(project);
-  if (!target) {
-    exit_code = kExitUsage;
-    return std::nullopt;
-  }
-  DefinitionEdit edit{*argument.code, std::move(*target), {}};
-  edit.spec.touched_codes = {edit.code};
-  return edit;
+  if (!argument.code) return argument.exit_code;
+  const std::optional<EditTarget> target = lookUpEditTarget(project);
+  if (!target) return kExitUsage;
+  EditSpec spec;
+  spec.touched_codes = {*argument.code};
+  describe(*argument.code, *target, spec);
+  return runCatalogueEdit(*target, spec, yes);
 }
 
 std::string definitionName(const bulgekit::Catalogue& catalogue, std::int32_t code) {

@@ -100,18 +100,15 @@ struct EditSpec {
 };
 int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes);
 
-// The start of an edit of the one definition a CODE argument names (rename, rm):
-// CODE parsed by parseCode(), the catalogue looked up by lookUpEditTarget(), and a
-// spec whose touched_codes is that code, for the command to complete and pass to
-// runCatalogueEdit(). nullopt when either fails: the error has been printed and
-// `exit_code` says how to exit.
-struct DefinitionEdit {
-  std::int32_t code = 0;
-  EditTarget target;
-  EditSpec spec;
-};
-std::optional<DefinitionEdit> startDefinitionEdit(const std::string& code,
-                                                  const ProjectOptions& project, int& exit_code);
+// An edit of the one definition a CODE argument names (rename, rm): CODE parsed by
+// parseCode(), the catalogue looked up by lookUpEditTarget(), then `describe` fills in
+// the spec (touched_codes is already that code) and runCatalogueEdit() runs it. What
+// `describe` stores in the spec may keep `target`, not `code`, by reference. Returns the
+// exit code; when CODE or the catalogue fails, the error has been printed.
+using DescribeDefinitionEdit =
+    std::function<void(std::int32_t code, const EditTarget& target, EditSpec& spec)>;
+int runDefinitionEdit(const std::string& code, const ProjectOptions& project, bool yes,
+                      const DescribeDefinitionEdit& describe);
 
 // The name of the definition `code` in `catalogue`; empty when there is none.
 std::string definitionName(const bulgekit::Catalogue& catalogue, std::int32_t code);

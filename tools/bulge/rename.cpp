@@ -18,29 +18,27 @@ struct RenameOptions {
 };
 
 int runRename(const RenameOptions& options) {
-  int exit_code = kExitOk;
-  std::optional<DefinitionEdit> edit =
-      startDefinitionEdit(options.code, options.project, exit_code);
-  if (!edit) return exit_code;
-  const std::int32_t code = edit->code;
-  EditSpec& spec = edit->spec;
-  spec.change = fmt::format("renaming bulge {} to \"{}\"", code, options.name);
   std::string old_name;
-  spec.apply = [&](bulgekit::Catalogue& catalogue) {
-    old_name = definitionName(catalogue, code);
-    return bulgekit::renameDefinition(catalogue, code, options.name);
-  };
-  spec.done = [&](const bulgekit::EditReport&, const bulgekit::EditResult& result) {
-    if (result.status == bulgekit::EditStatus::kUnchanged) {
-      std::cout << fmt::format("bulge {} is already named \"{}\"; nothing changed\n", code,
-                               options.name);
-    } else {
-      std::cout << fmt::format("renamed bulge {} from \"{}\" to \"{}\" in {}\n", code, old_name,
-                               options.name, edit->target.file.path.string());
-    }
-    return kExitOk;
-  };
-  return runCatalogueEdit(edit->target, spec, options.yes);
+  return runDefinitionEdit(
+      options.code, options.project, options.yes,
+      [&](std::int32_t code, const EditTarget& target, EditSpec& spec) {
+        spec.change = fmt::format("renaming bulge {} to \"{}\"", code, options.name);
+        spec.apply = [&old_name, &options, code](bulgekit::Catalogue& catalogue) {
+          old_name = definitionName(catalogue, code);
+          return bulgekit::renameDefinition(catalogue, code, options.name);
+        };
+        spec.done = [&old_name, &options, code, &target](const bulgekit::EditReport&,
+                                                         const bulgekit::EditResult& result) {
+          if (result.status == bulgekit::EditStatus::kUnchanged) {
+            std::cout << fmt::format("bulge {} is already named \"{}\"; nothing changed\n", code,
+                                     options.name);
+          } else {
+            std::cout << fmt::format("renamed bulge {} from \"{}\" to \"{}\" in {}\n", code,
+                                     old_name, options.name, target.file.path.string());
+          }
+          return kExitOk;
+        };
+      });
 }
 
 void setupRename(CLI::App& app) {

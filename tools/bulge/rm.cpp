@@ -17,24 +17,21 @@ struct RmOptions {
 };
 
 int runRm(const RmOptions& options) {
-  int exit_code = kExitOk;
-  std::optional<DefinitionEdit> edit =
-      startDefinitionEdit(options.code, options.project, exit_code);
-  if (!edit) return exit_code;
-  const std::int32_t code = edit->code;
-  EditSpec& spec = edit->spec;
-  spec.change = fmt::format("removing bulge {}", code);
   std::string name;
-  spec.apply = [&](bulgekit::Catalogue& catalogue) {
-    name = definitionName(catalogue, code);
-    return bulgekit::removeDefinition(catalogue, code);
-  };
-  spec.done = [&](const bulgekit::EditReport&, const bulgekit::EditResult&) {
-    std::cout << fmt::format("removed bulge \"{}\" (code {}) from {}\n", name, code,
-                             edit->target.file.path.string());
-    return kExitOk;
-  };
-  return runCatalogueEdit(edit->target, spec, options.yes);
+  return runDefinitionEdit(options.code, options.project, options.yes,
+                           [&name](std::int32_t code, const EditTarget& target, EditSpec& spec) {
+                             spec.change = fmt::format("removing bulge {}", code);
+                             spec.apply = [&name, code](bulgekit::Catalogue& catalogue) {
+                               name = definitionName(catalogue, code);
+                               return bulgekit::removeDefinition(catalogue, code);
+                             };
+                             spec.done = [&name, code, &target](const bulgekit::EditReport&,
+                                                                const bulgekit::EditResult&) {
+                               std::cout << fmt::format("removed bulge \"{}\" (code {}) from {}\n",
+                                                        name, code, target.file.path.string());
+                               return kExitOk;
+                             };
+                           });
 }
 
 void setupRm(CLI::App& app) {
