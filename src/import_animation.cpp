@@ -48,16 +48,8 @@ class AnimationBuilder {
       values.insert(values.end(), v.begin(), v.begin() + width);
     }
     if (times.empty()) return;
-    tinygltf::AnimationSampler sampler;
-    sampler.input = addFloatAccessor(impl_, times, TINYGLTF_TYPE_SCALAR, true, 0);
-    sampler.output = addFloatAccessor(impl_, values, type, false, 0);
-    sampler.interpolation = "LINEAR";
-    animation.samplers.push_back(std::move(sampler));
-    tinygltf::AnimationChannel channel;
-    channel.sampler = static_cast<int>(animation.samplers.size() - 1);
-    channel.target_node = node;
-    channel.target_path = path;
-    animation.channels.push_back(std::move(channel));
+    const int input = addFloatAccessor(impl_, times, TINYGLTF_TYPE_SCALAR, true, 0);
+    addLinearChannel(animation, input, addFloatAccessor(impl_, values, type, false, 0), node, path);
   }
 
   void addAnimations() {

@@ -213,18 +213,11 @@ SceneDocument makeDemoArmScene() {
     rotations.insert(rotations.end(), {0.0f, static_cast<float>(-std::sin(half)), 0.0f,
                                        static_cast<float>(std::cos(half))});
   }
-  tinygltf::AnimationSampler sampler;
-  sampler.input = addFloatAccessor(impl, times, TINYGLTF_TYPE_SCALAR, true, 0);
-  sampler.output = addFloatAccessor(impl, rotations, TINYGLTF_TYPE_VEC4, false, 0);
-  sampler.interpolation = "LINEAR";
-  tinygltf::AnimationChannel channel;
-  channel.sampler = 0;
-  channel.target_node = 2;
-  channel.target_path = "rotation";
+  const int input = addFloatAccessor(impl, times, TINYGLTF_TYPE_SCALAR, true, 0);
+  const int output = addFloatAccessor(impl, rotations, TINYGLTF_TYPE_VEC4, false, 0);
   tinygltf::Animation animation;
   animation.name = "elbow_bend";
-  animation.samplers.push_back(std::move(sampler));
-  animation.channels.push_back(std::move(channel));
+  addLinearChannel(animation, input, output, 2, "rotation");
   model.animations.push_back(std::move(animation));
 
   tinygltf::Scene scene;
@@ -276,16 +269,9 @@ int addDemoArmWave(SceneDocument& document) {
   const int input = addFloatAccessor(impl, times, TINYGLTF_TYPE_SCALAR, true, 0);
   for (const auto& [node, values] :
        {std::pair{elbow, &elbow_rotations}, std::pair{shoulder, &shoulder_rotations}}) {
-    tinygltf::AnimationSampler sampler;
-    sampler.input = input;
-    sampler.output = addFloatAccessor(impl, *values, TINYGLTF_TYPE_VEC4, false, 0);
-    sampler.interpolation = "LINEAR";
-    tinygltf::AnimationChannel channel;
-    channel.sampler = static_cast<int>(animation.samplers.size());
-    channel.target_node = node;
-    channel.target_path = "rotation";
-    animation.samplers.push_back(std::move(sampler));
-    animation.channels.push_back(std::move(channel));
+    addLinearChannel(animation, input,
+                     addFloatAccessor(impl, *values, TINYGLTF_TYPE_VEC4, false, 0), node,
+                     "rotation");
   }
   model.animations.push_back(std::move(animation));
   const int index = static_cast<int>(model.animations.size() - 1);

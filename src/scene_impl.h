@@ -124,6 +124,11 @@ void setObjectExtras(SceneImpl& impl, const char* kind, int index, const Json& e
 // Adds a float accessor over new data (min/max set when `with_bounds`).
 [[nodiscard]] int addFloatAccessor(SceneImpl& impl, const std::vector<float>& values, int type,
                                    bool with_bounds, int target);
+// Adds to `animation` a LINEAR sampler from the accessors `input` (key times) and
+// `output` (values), and the channel by which it drives `path` ("rotation",
+// "weights", ...) of node `node`.
+void addLinearChannel(tinygltf::Animation& animation, int input, int output, int node,
+                      const std::string& path);
 // Adds an accessor of `count` elements over `bytes` new bytes of
 // `component_type` (TINYGLTF_COMPONENT_TYPE_*) and `type` (TINYGLTF_TYPE_*),
 // without bounds: for joint indices and triangle indices.

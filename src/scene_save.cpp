@@ -349,6 +349,20 @@ int appendBufferView(SceneImpl& impl, const void* data, std::size_t size, int ta
   return static_cast<int>(model.bufferViews.size() - 1);
 }
 
+void addLinearChannel(tinygltf::Animation& animation, int input, int output, int node,
+                      const std::string& path) {
+  tinygltf::AnimationSampler sampler;
+  sampler.input = input;
+  sampler.output = output;
+  sampler.interpolation = "LINEAR";
+  tinygltf::AnimationChannel channel;
+  channel.sampler = static_cast<int>(animation.samplers.size());
+  channel.target_node = node;
+  channel.target_path = path;
+  animation.samplers.push_back(std::move(sampler));
+  animation.channels.push_back(std::move(channel));
+}
+
 int addFloatAccessor(SceneImpl& impl, const std::vector<float>& values, int type, bool with_bounds,
                      int target) {
   const int components = componentsOf(type);

@@ -381,24 +381,17 @@ MorphAnimationAdded addMorphWeightAnimation(SceneDocument& document, int mesh_no
         }
       }
     }
-    tinygltf::AnimationSampler sampler;
-    sampler.input = addFloatAccessor(impl, input, TINYGLTF_TYPE_SCALAR, true, 0);
-    sampler.output = addFloatAccessor(impl, std::vector<float>(weights.begin(), weights.end()),
-                                      TINYGLTF_TYPE_SCALAR, false, 0);
-    sampler.interpolation = "LINEAR";
+    const int key_times = addFloatAccessor(impl, input, TINYGLTF_TYPE_SCALAR, true, 0);
+    const int key_values = addFloatAccessor(
+        impl, std::vector<float>(weights.begin(), weights.end()), TINYGLTF_TYPE_SCALAR, false, 0);
     if (animation == -1) {
       tinygltf::Animation added;
       added.name = std::string(new_name);
       model.animations.push_back(std::move(added));
       animation = static_cast<int>(model.animations.size() - 1);
     }
-    auto& anim = model.animations[static_cast<std::size_t>(animation)];
-    tinygltf::AnimationChannel channel;
-    channel.sampler = static_cast<int>(anim.samplers.size());
-    channel.target_node = mesh_node;
-    channel.target_path = "weights";
-    anim.samplers.push_back(std::move(sampler));
-    anim.channels.push_back(std::move(channel));
+    addLinearChannel(model.animations[static_cast<std::size_t>(animation)], key_times, key_values,
+                     mesh_node, "weights");
     markDirty(impl, "animations", animation);
     std::vector<Diagnostic> ignored;
     decodeAnimations(impl, ignored);
