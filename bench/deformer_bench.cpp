@@ -43,6 +43,7 @@
 #include "bulgekit/deformer.h"
 #include "bulgekit/thread_pool.h"
 #include "deformer_internal.h"
+#include "tube_triangles.h"
 
 namespace {
 
@@ -114,14 +115,8 @@ SkinnedMesh tube(std::size_t vertices, double height, Weigh weigh) {
       mesh.weights.insert(mesh.weights.end(), weights, weights + 4);
     }
   }
-  for (std::uint32_t r = 0; r + 1 < rings; ++r) {
-    for (std::uint32_t s = 0; s < kSegments; ++s) {
-      const std::uint32_t a = r * kSegments + s;
-      const std::uint32_t b = r * kSegments + (s + 1) % kSegments;
-      mesh.indices.insert(mesh.indices.end(),
-                          {a, b, a + kSegments, b, b + kSegments, a + kSegments});
-    }
-  }
+  bulgekit::fixtures::appendTubeTriangles(mesh.indices, static_cast<std::uint32_t>(rings),
+                                          static_cast<std::uint32_t>(kSegments));
   return mesh;
 }
 

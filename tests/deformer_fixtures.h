@@ -14,6 +14,7 @@
 #include "bulgekit/catalogue.h"
 #include "bulgekit/deformer.h"
 #include "bulgekit/rig.h"
+#include "tube_triangles.h"
 
 namespace bulgekit::fixtures {
 
@@ -128,15 +129,8 @@ inline SkinnedMesh cylinderMesh(const Cylinder& c) {
       mesh.weights.insert(mesh.weights.end(), {1.0f, 0.0f, 0.0f, 0.0f});
     }
   }
-  const auto segments = static_cast<std::uint32_t>(c.segments);
-  for (std::uint32_t r = 0; r + 1 < c.rings.size(); ++r) {
-    for (std::uint32_t s = 0; s < segments; ++s) {
-      const std::uint32_t a = r * segments + s;
-      const std::uint32_t b2 = r * segments + (s + 1) % segments;
-      mesh.indices.insert(mesh.indices.end(),
-                          {a, b2, a + segments, b2, b2 + segments, a + segments});
-    }
-  }
+  appendTubeTriangles(mesh.indices, static_cast<std::uint32_t>(c.rings.size()),
+                      static_cast<std::uint32_t>(c.segments));
   return mesh;
 }
 
