@@ -11,8 +11,7 @@ source "$SOURCE_DIR/tests/cli/editing_lib.sh"
 ed_setup editing_cli
 
 P="$ED_WORK/p"
-"$BULGE" init "$P" >/dev/null || ed_die "bulge init failed"
-CAT="$P/misc_data/bulge_types"
+ed_init "$P"
 # arm: shoulder on Biceps (2), elbow on Generic (5); leg: shoulder on Generic,
 # elbow on 20, which the catalogue lacks (a dangling code).
 ed_make_scene "$P/wire/arm.gltf" 2 5

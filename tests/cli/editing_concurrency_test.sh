@@ -8,8 +8,7 @@ source "$SOURCE_DIR/tests/cli/editing_lib.sh"
 ed_setup editing_concurrency
 
 C="$ED_WORK/c"
-CAT="$C/misc_data/bulge_types"
-"$BULGE" init "$C" >/dev/null || ed_die "bulge init failed"
+ed_init "$C"
 before=$(grep -c '^bulge:' "$CAT")
 
 adder() {

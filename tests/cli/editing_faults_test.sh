@@ -11,8 +11,7 @@ source "$SOURCE_DIR/tests/cli/editing_lib.sh"
 ed_setup editing_faults
 
 P="$ED_WORK/p"
-CAT="$P/misc_data/bulge_types"
-"$BULGE" init "$P" >/dev/null || ed_die "bulge init failed"
+ed_init "$P"
 ed_make_scene "$P/wire/arm.gltf" 2 5
 ed_run add "First" --project "$P"
 ed_expect 0 "a first save, so that a .bak exists"

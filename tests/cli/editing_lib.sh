@@ -21,6 +21,12 @@ ed_setup() {
 }
 
 ed_die() { echo "FATAL: $*" >&2; exit 2; }
+
+# ed_init DIR: a new project at DIR (bulge init); $CAT is its catalogue.
+ed_init() {
+  "$BULGE" init "$1" >/dev/null || ed_die "bulge init failed"
+  CAT="$1/misc_data/bulge_types"
+}
 ed_section() { echo "== $*"; }
 ed_pass() { ED_CHECKS=$((ED_CHECKS + 1)); }
 ed_fail() {

@@ -42,7 +42,7 @@ not_hung() {
 
 ed_section "a FIFO as the catalogue"
 P="$W/fifo"
-"$BULGE" init "$P" >/dev/null || ed_die "bulge init failed"
+ed_init "$P"
 rm "$P/misc_data/bulge_types" "$P/misc_data/.bulge_types.lock"
 mkfifo "$P/misc_data/bulge_types"
 hf_run check "$P/misc_data/bulge_types"
@@ -67,7 +67,7 @@ grep -q "it is a FIFO, not a regular file" "$W/err1" && ed_pass || ed_fail "the 
 
 ed_section "/dev/zero (through a link) as the catalogue"
 P="$W/zero"
-"$BULGE" init "$P" >/dev/null || ed_die "bulge init failed"
+ed_init "$P"
 ZERO=$(hf_device zero 5)
 ln -sf "$ZERO" "$P/misc_data/bulge_types"
 hf_run check "$P/misc_data/bulge_types"
@@ -87,7 +87,7 @@ rm -f "$W/huge"
 
 ed_section "a catalogue linked to a device is refused, nothing beside the device"
 P="$W/device"
-"$BULGE" init "$P" >/dev/null || ed_die "bulge init failed"
+ed_init "$P"
 NULL_DEVICE=$(hf_device null 3)
 DEVICE_DIR=$(dirname "$NULL_DEVICE")
 ln -sf "$NULL_DEVICE" "$P/misc_data/bulge_types"
@@ -107,7 +107,7 @@ after=$(ls -A "$DEVICE_DIR" | grep -c '^\.\?null\.\|^\.null' || true)
 
 ed_section "a catalogue linked to a regular file elsewhere saves through the link"
 P="$W/linked"
-"$BULGE" init "$P" >/dev/null || ed_die "bulge init failed"
+ed_init "$P"
 mkdir -p "$W/shared"
 mv "$P/misc_data/bulge_types" "$W/shared/bulge_types"
 ln -s "$W/shared/bulge_types" "$P/misc_data/bulge_types"
@@ -124,7 +124,7 @@ ed_expect 0 "fmt -i through the link"
 
 ed_section "an errlog link is never written through"
 P="$W/errlog"
-"$BULGE" init "$P" >/dev/null || ed_die "bulge init failed"
+ed_init "$P"
 printf 'precious\n' >"$W/precious"
 rm -f "$P/misc_data/errlog"
 ln -s "$W/precious" "$P/misc_data/errlog"
@@ -151,7 +151,7 @@ ed_expect 0 "fmt -i"
 
 ed_section "a scene's temporary and .bak are never more readable than the scene"
 P="$W/scene"
-"$BULGE" init "$P" >/dev/null || ed_die "bulge init failed"
+ed_init "$P"
 ed_make_scene "$P/wire/arm.gltf" - -
 chmod 600 "$P/wire/arm.gltf"
 hf_fault exit_after_create assign "$P/wire/arm.gltf" elbow 5
@@ -182,7 +182,7 @@ left=$(ls -A "$W" | grep -c '^\.killed\.bulge_types\.tmp\.' || true)
 [ "$left" = 0 ] && ed_pass || ed_fail "the next run removed the temporary ($left left)"
 # The same for a picture.
 P="$W/killed_plot"
-"$BULGE" init "$P" >/dev/null || ed_die "bulge init failed"
+ed_init "$P"
 hf_fault exit_after_temp plot --project "$P" Generic -o "$W/plot.png"
 ed_expect 75 "plot killed after writing its temporary"
 [ -n "$(ls -A "$W" | grep '^\.plot\.png\.tmp\.')" ] && ed_pass || ed_fail "plot left its temporary"
