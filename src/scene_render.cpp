@@ -76,6 +76,20 @@ std::string formatTime(double time) {
   return buffer;
 }
 
+// The view, size, samples and headings, which a single picture (PictureOptions) and a
+// comparison (CompareOptions) both take from the scene's options.
+template <class Options>
+Options framing(const SceneRenderOptions& options, const std::string& title,
+                const std::string& subtitle) {
+  Options out;
+  out.view = options.view;
+  out.size = options.size;
+  out.samples = options.samples;
+  out.title = title;
+  out.subtitle = subtitle;
+  return out;
+}
+
 }  // namespace
 
 SceneRenderResult renderScene(const SceneDocument& document, const Catalogue& catalogue,
@@ -163,21 +177,10 @@ SceneRenderResult renderScene(const SceneDocument& document, const Catalogue& ca
       append(rest_mesh, p.geometry.positions, p.geometry.normals, p.geometry.indices,
              global(rest_globals, p.node), all_normals);
     }
-    CompareOptions compare;
-    compare.view = options.view;
-    compare.size = options.size;
-    compare.samples = options.samples;
-    compare.title = title;
-    compare.subtitle = pose;
-    png = renderCompare(rest_mesh.view(), skinned_mesh.view(), bulged_mesh.view(), compare);
+    png = renderCompare(rest_mesh.view(), skinned_mesh.view(), bulged_mesh.view(),
+                        framing<CompareOptions>(options, title, pose));
   } else {
-    PictureOptions picture;
-    picture.view = options.view;
-    picture.size = options.size;
-    picture.samples = options.samples;
-    picture.title = title;
-    picture.subtitle = pose;
-    png = renderPicture(bulged_mesh.view(), picture);
+    png = renderPicture(bulged_mesh.view(), framing<PictureOptions>(options, title, pose));
   }
   if (!png.ok()) {
     result.diagnostics.push_back(error(scene + ": " + png.error));
