@@ -6,17 +6,12 @@
 # The faults of saving and the concurrency test are in editing_faults_test.sh.
 set -u
 : "${BULGE:?BULGE must name the bulge binary}" "${SOURCE_DIR:?}" "${WORK_ROOT:?}"
-if [ -f "$SOURCE_DIR/tests/cli/lib.sh" ]; then
-  # shellcheck source=/dev/null
-  source "$SOURCE_DIR/tests/cli/lib.sh"
-fi
 # shellcheck source=editing_lib.sh
 source "$SOURCE_DIR/tests/cli/editing_lib.sh"
 ed_setup editing_cli
 
 P="$ED_WORK/p"
-"$BULGE" init "$P" >/dev/null || ed_die "bulge init failed"
-CAT="$P/misc_data/bulge_types"
+ed_init "$P"
 # arm: shoulder on Biceps (2), elbow on Generic (5); leg: shoulder on Generic,
 # elbow on 20, which the catalogue lacks (a dangling code).
 ed_make_scene "$P/wire/arm.gltf" 2 5

@@ -3,17 +3,12 @@
 # the catalogue ends with all 400 new definitions, every code unique, valid.
 set -u
 : "${BULGE:?BULGE must name the bulge binary}" "${SOURCE_DIR:?}" "${WORK_ROOT:?}"
-if [ -f "$SOURCE_DIR/tests/cli/lib.sh" ]; then
-  # shellcheck source=/dev/null
-  source "$SOURCE_DIR/tests/cli/lib.sh"
-fi
 # shellcheck source=editing_lib.sh
 source "$SOURCE_DIR/tests/cli/editing_lib.sh"
 ed_setup editing_concurrency
 
 C="$ED_WORK/c"
-CAT="$C/misc_data/bulge_types"
-"$BULGE" init "$C" >/dev/null || ed_die "bulge init failed"
+ed_init "$C"
 before=$(grep -c '^bulge:' "$CAT")
 
 adder() {

@@ -100,6 +100,19 @@ struct EditSpec {
 };
 int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes);
 
+// An edit of the one definition a CODE argument names (rename, rm): CODE parsed by
+// parseCode(), the catalogue looked up by lookUpEditTarget(), then `describe` fills in
+// the spec (touched_codes is already that code) and runCatalogueEdit() runs it. What
+// `describe` stores in the spec may keep `target`, not `code`, by reference. Returns the
+// exit code; when CODE or the catalogue fails, the error has been printed.
+using DescribeDefinitionEdit =
+    std::function<void(std::int32_t code, const EditTarget& target, EditSpec& spec)>;
+int runDefinitionEdit(const std::string& code, const ProjectOptions& project, bool yes,
+                      const DescribeDefinitionEdit& describe);
+
+// The name of the definition `code` in `catalogue`; empty when there is none.
+std::string definitionName(const bulgekit::Catalogue& catalogue, std::int32_t code);
+
 // Prints what the load inside an edit saw (diagnostics, default installed,
 // leftover temporary files removed, errlog trouble) on stderr.
 void reportLoad(const bulgekit::CatalogueFile& file, const bulgekit::LoadResult& load);

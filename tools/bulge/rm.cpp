@@ -17,26 +17,21 @@ struct RmOptions {
 };
 
 int runRm(const RmOptions& options) {
-  const CodeArgument code = parseCode(options.code, "CODE");
-  if (!code.code) return code.exit_code;
-  const std::optional<EditTarget> target = lookUpEditTarget(options.project);
-  if (!target) return kExitUsage;
-  EditSpec spec;
-  spec.touched_codes = {*code.code};
-  spec.change = fmt::format("removing bulge {}", *code.code);
   std::string name;
-  spec.apply = [&](bulgekit::Catalogue& catalogue) {
-    if (const bulgekit::Definition* definition = bulgekit::findDefinition(catalogue, *code.code)) {
-      name = definition->name;
-    }
-    return bulgekit::removeDefinition(catalogue, *code.code);
-  };
-  spec.done = [&](const bulgekit::EditReport&, const bulgekit::EditResult&) {
-    std::cout << fmt::format("removed bulge \"{}\" (code {}) from {}\n", name, *code.code,
-                             target->file.path.string());
-    return kExitOk;
-  };
-  return runCatalogueEdit(*target, spec, options.yes);
+  return runDefinitionEdit(options.code, options.project, options.yes,
+                           [&name](std::int32_t code, const EditTarget& target, EditSpec& spec) {
+                             spec.change = fmt::format("removing bulge {}", code);
+                             spec.apply = [&name, code](bulgekit::Catalogue& catalogue) {
+                               name = definitionName(catalogue, code);
+                               return bulgekit::removeDefinition(catalogue, code);
+                             };
+                             spec.done = [&name, code, &target](const bulgekit::EditReport&,
+                                                                const bulgekit::EditResult&) {
+                               std::cout << fmt::format("removed bulge \"{}\" (code {}) from {}\n",
+                                                        name, code, target.file.path.string());
+                               return kExitOk;
+                             };
+                           });
 }
 
 void setupRm(CLI::App& app) {
