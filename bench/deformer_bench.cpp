@@ -255,32 +255,6 @@ void runFrame(benchmark::State& state, Kernel kernel, const BoundMesh& bound,
   reportBytes(state, start, frameBytes(detail::frameLayout(bound), !amounts.empty(), normals));
 }
 
-void frameNoBulge(benchmark::State& state, Kernel kernel) {
-  runFrame(state, kernel, frameRig().plain, {}, false);
-}
-
-// The same bytes as the no-bulge frame (compare with BoundMixedJoints), but
-// no sixteen neighbours share their joints.
-void frameNoBulgeMixedJoints(benchmark::State& state, Kernel kernel) {
-  runFrame(state, kernel, frameRig().mixed, {}, false);
-}
-
-void frameNoBulgeNormals(benchmark::State& state, Kernel kernel) {
-  runFrame(state, kernel, frameRig().plain, {}, true);
-}
-
-void frameBulge16(benchmark::State& state, Kernel kernel) {
-  FrameRig& rig = frameRig();
-  if (rig.bulged.fields.size() != 16) {
-    state.SkipWithError("the rig did not bind 16 bulged joints");
-    return;
-  }
-  runFrame(state, kernel, rig.bulged, rig.amounts, false);
-  // Field bytes read per vertex (12 per full field, 8 per compact one).
-  state.counters["field_bytes_per_vertex"] =
-      4.0 * static_cast<double>(detail::frameLayout(rig.bulged).field_floats) / kVertices;
-}
-
 // The bound: the same pieces, reading every byte the frame reads and writing
 // what it writes, with an add where the frame has its arithmetic. Joint
 // indices and weights are summed as integers so that the compiler vectorises
@@ -413,21 +387,47 @@ void runBound(benchmark::State& state, Kernel kernel, const BoundMesh& bound,
   reportBytes(state, start, frameBytes(layout, !amounts.empty(), normals));
 }
 
-void frameBound(benchmark::State& state, Kernel kernel) {
-  runBound(state, kernel, frameRig().plain, {}, false);
-}
+// Each frame benchmark and its bound: the rig's mesh, whether its bulges are
+// on (the 16 bulged joints' amounts) and whether normals are wanted.
+enum class RigMesh { kPlain, kMixed, kBulged };
+struct FrameCase {
+  const char* frame;
+  const char* bound;
+  RigMesh mesh;
+  bool normals;
+};
+constexpr FrameCase kFrameCases[] = {
+    {"BM_FrameNoBulge", "BM_FrameBound", RigMesh::kPlain, false},
+    {"BM_FrameNoBulgeNormals", "BM_FrameBoundNormals", RigMesh::kPlain, true},
+    // The same bytes as the no-bulge frame, but no sixteen neighbours share
+    // their joints.
+    {"BM_FrameNoBulgeMixedJoints", "BM_FrameBoundMixedJoints", RigMesh::kMixed, false},
+    {"BM_FrameBulge16", "BM_FrameBoundBulge16", RigMesh::kBulged, false},
+};
 
-void frameBoundMixedJoints(benchmark::State& state, Kernel kernel) {
-  runBound(state, kernel, frameRig().mixed, {}, false);
-}
-
-void frameBoundNormals(benchmark::State& state, Kernel kernel) {
-  runBound(state, kernel, frameRig().plain, {}, true);
-}
-
-void frameBoundBulge16(benchmark::State& state, Kernel kernel) {
+void frameCase(benchmark::State& state, Kernel kernel, FrameCase c, bool bound) {
   FrameRig& rig = frameRig();
-  runBound(state, kernel, rig.bulged, rig.amounts, false);
+  const BoundMesh& mesh = c.mesh == RigMesh::kPlain   ? rig.plain
+                          : c.mesh == RigMesh::kMixed ? rig.mixed
+                                                      : rig.bulged;
+  std::span<const float> amounts;
+  if (c.mesh == RigMesh::kBulged) {
+    if (rig.bulged.fields.size() != 16) {
+      state.SkipWithError("the rig did not bind 16 bulged joints");
+      return;
+    }
+    amounts = rig.amounts;
+  }
+  if (bound) {
+    runBound(state, kernel, mesh, amounts, c.normals);
+    return;
+  }
+  runFrame(state, kernel, mesh, amounts, c.normals);
+  if (!amounts.empty()) {
+    // Field bytes read per vertex (12 per full field, 8 per compact one).
+    state.counters["field_bytes_per_vertex"] =
+        4.0 * static_cast<double>(detail::frameLayout(mesh).field_floats) / kVertices;
+  }
 }
 
 // Binding the frame's mesh (1M vertices, 64 joints, 2M triangles) with one
@@ -514,22 +514,14 @@ BENCHMARK(BM_BindAllVertices)->Apply(threadArgs);
 
 // Every frame benchmark once per tier, named BM_Frame<What>/<tier>/threads:N.
 [[maybe_unused]] const bool kFramesRegistered = [] {
-  using Fn = void (*)(benchmark::State&, Kernel);
-  const std::pair<const char*, Fn> frames[] = {
-      {"BM_FrameBound", frameBound},
-      {"BM_FrameNoBulge", frameNoBulge},
-      {"BM_FrameBoundNormals", frameBoundNormals},
-      {"BM_FrameNoBulgeNormals", frameNoBulgeNormals},
-      {"BM_FrameBoundMixedJoints", frameBoundMixedJoints},
-      {"BM_FrameNoBulgeMixedJoints", frameNoBulgeMixedJoints},
-      {"BM_FrameBoundBulge16", frameBoundBulge16},
-      {"BM_FrameBulge16", frameBulge16},
-  };
   for (const Tier& tier : kTiers) {
     if (!kernelAvailable(tier.kernel)) continue;
-    for (const auto& [name, fn] : frames) {
-      benchmark::RegisterBenchmark((std::string(name) + "/" + tier.name).c_str(), fn, tier.kernel)
-          ->Apply(threadArgs);
+    for (const FrameCase& c : kFrameCases) {
+      for (const bool bound : {true, false}) {
+        const std::string name = std::string(bound ? c.bound : c.frame) + "/" + tier.name;
+        benchmark::RegisterBenchmark(name.c_str(), frameCase, tier.kernel, c, bound)
+            ->Apply(threadArgs);
+      }
     }
   }
   return true;
