@@ -430,6 +430,24 @@ void frameCase(benchmark::State& state, Kernel kernel, FrameCase c, bool bound) 
   }
 }
 
+// Binds `mesh` to `skeleton`, whose one bulged joint must come out as one
+// field (over `vertices` vertices, unless 0), once per iteration.
+void bindEachIteration(benchmark::State& state, const SkinnedMesh& mesh, const Skeleton& skeleton,
+                       std::size_t vertices) {
+  static const Catalogue definitions = catalogue();
+  BindOptions options;
+  options.pool = &pool(state.range(0));
+  for (auto _ : state) {
+    BindResult result = bindMesh(skeleton, mesh, definitions, options);
+    if (result.bound.fields.size() != 1 ||
+        (vertices != 0 && result.bound.fields[0].vertex_count != vertices)) {
+      state.SkipWithError("binding did not give the one field expected");
+      return;
+    }
+    benchmark::DoNotOptimize(result);
+  }
+}
+
 // Binding the frame's mesh (1M vertices, 64 joints, 2M triangles) with one
 // bulged joint, as a bake would: dense morph-target fields are produced. The
 // joint's bulge covers the vertices that weigh on it (1/16 of the mesh).
@@ -442,17 +460,7 @@ void runBind(benchmark::State& state) {
     s.joints[30].bulge = bulge;
     return s;
   }();
-  static const Catalogue definitions = catalogue();
-  BindOptions options;
-  options.pool = &pool(state.range(0));
-  for (auto _ : state) {
-    BindResult result = bindMesh(skeleton, mesh, definitions, options);
-    if (result.bound.fields.size() != 1) {
-      state.SkipWithError("binding failed");
-      return;
-    }
-    benchmark::DoNotOptimize(result);
-  }
+  bindEachIteration(state, mesh, skeleton, 0);
 }
 
 // Binding as a long-running process (bulge serve) rebinds: the allocator
@@ -488,17 +496,7 @@ void BM_BindAllVertices(benchmark::State& state) {
     s.joints[0].bulge = bulge;
     return s;
   }();
-  static const Catalogue definitions = catalogue();
-  BindOptions options;
-  options.pool = &pool(state.range(0));
-  for (auto _ : state) {
-    BindResult result = bindMesh(skeleton, mesh, definitions, options);
-    if (result.bound.fields.size() != 1 || result.bound.fields[0].vertex_count != kVertices) {
-      state.SkipWithError("binding did not cover every vertex");
-      return;
-    }
-    benchmark::DoNotOptimize(result);
-  }
+  bindEachIteration(state, mesh, skeleton, kVertices);
 }
 
 void threadArgs(benchmark::internal::Benchmark* b) {
