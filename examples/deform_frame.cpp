@@ -17,8 +17,8 @@ int main(int argc, char** argv) {
   if (!file.contents) return std::fprintf(stderr, "%s\n", file.error.c_str()), 1;
   const ReadResult read = readCatalogue(*file.contents);
   SceneDocument arm = makeDemoArmScene();
-  if (auto error = assignBulge(arm, "shoulder", {.code = 5})) {
-    return std::fprintf(stderr, "%s\n", error->message.c_str()), 1;
+  if (Status error = assignBulge(arm, "shoulder", {.code = 5}); !error.ok()) {
+    return std::fprintf(stderr, "%s\n", std::string(error.message()).c_str()), 1;
   }
   const SkinnedPrimitive& primitive = skinnedPrimitives(arm).front();
   const BindResult bind =

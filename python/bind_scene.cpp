@@ -65,8 +65,8 @@ void raiseOnError(const std::string& scene, const std::vector<Diagnostic>& diagn
   }
 }
 
-void raiseIf(const std::optional<Diagnostic>& error) {
-  if (error) raise(exceptions().scene_error, error->message);
+void raiseIf(const Status& status) {
+  if (!status.ok()) raise(exceptions().scene_error, std::string(status.message()));
 }
 
 // `bulge deform --animation`: a name or an index; none = the first animation,

@@ -384,8 +384,9 @@ BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
       fields.push_back(f);
     }
     MorphTargetsAdded added = addMorphTargets(baked, bound.primitive, targets, target_options);
-    if (added.error) {
-      result.diagnostics.push_back(*added.error);
+    if (!added.ok()) {
+      result.diagnostics.insert(result.diagnostics.end(), added.diagnostics.begin(),
+                                added.diagnostics.end());
       return result;
     }
     for (std::size_t t = 0; t < fields.size(); ++t) {
@@ -470,8 +471,8 @@ BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
       }
       result.samples += keys.size();
       MorphAnimationAdded added = addMorphWeightAnimation(baked, node, keys, weights, animation);
-      if (added.error) {
-        Diagnostic warning = *added.error;
+      if (!added.ok()) {
+        Diagnostic warning = *firstError(added.diagnostics);
         warning.severity = Severity::kWarning;
         warning.message += "; this animation plays without its bulges";
         result.diagnostics.push_back(std::move(warning));

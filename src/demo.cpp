@@ -46,13 +46,15 @@ DemoResult runDemo(const std::filesystem::path& dir) {
   BulgeAttributes biceps;
   biceps.code = kDemoBicepsCode;
   biceps.angle = 90;
-  if (std::optional<Diagnostic> failure = assignBulge(scene, kDemoJoint, biceps)) {
-    result.diagnostics.push_back(*failure);
+  if (Status failure = assignBulge(scene, kDemoJoint, biceps); !failure.ok()) {
+    result.diagnostics.insert(result.diagnostics.end(), failure.diagnostics.begin(),
+                              failure.diagnostics.end());
     return result;
   }
   result.scene = init.project.wire() / "arm.gltf";
-  if (std::optional<Diagnostic> failure = saveScene(scene, result.scene)) {
-    result.diagnostics.push_back(*failure);
+  if (Status failure = saveScene(scene, result.scene); !failure.ok()) {
+    result.diagnostics.insert(result.diagnostics.end(), failure.diagnostics.begin(),
+                              failure.diagnostics.end());
     return result;
   }
   result.written.push_back(result.scene);
@@ -95,8 +97,9 @@ DemoResult runDemo(const std::filesystem::path& dir) {
     }
   }
   result.deformed = out / "arm_full_bend.obj";
-  if (std::optional<Diagnostic> failure = writeObj(scene, bulged.primitives, result.deformed)) {
-    result.diagnostics.push_back(*failure);
+  if (Status failure = writeObj(scene, bulged.primitives, result.deformed); !failure.ok()) {
+    result.diagnostics.insert(result.diagnostics.end(), failure.diagnostics.begin(),
+                              failure.diagnostics.end());
     return result;
   }
   result.written.push_back(result.deformed);
@@ -148,8 +151,9 @@ DemoResult runDemo(const std::filesystem::path& dir) {
                             bake.diagnostics.end());
   if (!bake.ok()) return result;
   result.baked = out / "arm_bulged.glb";
-  if (std::optional<Diagnostic> failure = saveScene(baked, result.baked)) {
-    result.diagnostics.push_back(*failure);
+  if (Status failure = saveScene(baked, result.baked); !failure.ok()) {
+    result.diagnostics.insert(result.diagnostics.end(), failure.diagnostics.begin(),
+                              failure.diagnostics.end());
     return result;
   }
   result.written.push_back(result.baked);

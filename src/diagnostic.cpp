@@ -29,4 +29,16 @@ bool hasErrors(const std::vector<Diagnostic>& diagnostics) {
                      [](const Diagnostic& d) { return d.severity == Severity::kError; });
 }
 
+const Diagnostic* firstError(const std::vector<Diagnostic>& diagnostics) {
+  for (const Diagnostic& d : diagnostics) {
+    if (d.severity == Severity::kError) return &d;
+  }
+  return nullptr;
+}
+
+std::string_view Status::message() const {
+  const Diagnostic* error = firstError(diagnostics);
+  return error ? std::string_view(error->message) : std::string_view();
+}
+
 }  // namespace bulgekit

@@ -20,6 +20,7 @@
 
 #include "bulgekit/file_io.h"
 #include "import_impl.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -275,22 +276,23 @@ ImportResult importModel(const std::filesystem::path& path, const std::filesyste
   return result;
 }
 
-std::optional<Diagnostic> saveImport(const ImportResult& result,
-                                     const std::filesystem::path& output) {
-  if (!result.document) return error(fmt::format("nothing to write to '{}'", output.string()));
+Status saveImport(const ImportResult& result, const std::filesystem::path& output) {
+  if (!result.document)
+    return errorStatus(fmt::format("nothing to write to '{}'", output.string()));
   const std::filesystem::path dir = output.parent_path();
   if (!dir.empty()) {
     std::error_code failure;
     std::filesystem::create_directories(dir, failure);
     if (failure)
-      return error(fmt::format("cannot make the folder '{}': {}", dir.string(), failure.message()));
+      return errorStatus(
+          fmt::format("cannot make the folder '{}': {}", dir.string(), failure.message()));
   }
   for (const ImportedTexture& texture : result.textures) {
     const std::filesystem::path target = dir / texture.uri;
     const std::string failure = writeFileAtomically(
         target.string(), std::string_view(reinterpret_cast<const char*>(texture.bytes.data()),
                                           texture.bytes.size()));
-    if (!failure.empty()) return error(failure);
+    if (!failure.empty()) return errorStatus(failure);
   }
   return saveScene(*result.document, output);
 }

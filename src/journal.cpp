@@ -58,8 +58,9 @@ ScenePlan planSceneRecode(const fs::path& wire_dir, std::int32_t from, std::int3
     bool failed = false;
     for (auto& [name, attributes] : joints) {
       attributes.code = to;
-      if (std::optional<Diagnostic> failure = assignBulge(scene.document, name, attributes)) {
-        plan.diagnostics.push_back(*failure);
+      if (Status failure = assignBulge(scene.document, name, attributes); !failure.ok()) {
+        plan.diagnostics.insert(plan.diagnostics.end(), failure.diagnostics.begin(),
+                                failure.diagnostics.end());
         failed = true;
         break;
       }
@@ -184,9 +185,9 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
                      ENOSPC);
     }
     made.push_back(new_file);
-    if (std::optional<Diagnostic> error = saveScene(scene.document, new_file)) {
+    if (Status error = saveScene(scene.document, new_file); !error.ok()) {
       return abandon(fmt::format("cannot write {}: {}; nothing was changed", quoted(scene.path),
-                                 error->message),
+                                 error.message()),
                      0);
     }
     std::string read_error;
@@ -328,8 +329,8 @@ SceneSaveResult saveSceneChecked(const SceneDocument& document, const fs::path& 
       return result;
     }
   }
-  if (std::optional<Diagnostic> failure = saveScene(document, path)) {
-    result.message = failure->message;
+  if (Status failure = saveScene(document, path); !failure.ok()) {
+    result.message = std::string(failure.message());
     return result;
   }
   result.status = SceneSaveStatus::kSaved;

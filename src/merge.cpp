@@ -147,10 +147,10 @@ std::optional<std::string> remappedBytes(
     std::span<const CodeRemap> remap, bool binary) {
   for (auto [name, attributes] : joints) {
     attributes.code = remapCode(remap, attributes.code);
-    if (assignBulge(document, name, attributes)) return std::nullopt;
+    if (!assignBulge(document, name, attributes).ok()) return std::nullopt;
   }
   SceneBytes bytes = encodeScene(document, binary);
-  if (bytes.error) return std::nullopt;
+  if (!bytes.ok()) return std::nullopt;
   return std::string(bytes.bytes.begin(), bytes.bytes.end());
 }
 
@@ -278,8 +278,9 @@ SceneCopyDocuments remapSceneCopy(const fs::path& from_dir, const fs::path& to_d
     for (auto& [name, attributes] : scene.joints) {
       const std::int32_t from = attributes.code;
       attributes.code = remapCode(remap, from);
-      if (std::optional<Diagnostic> error = assignBulge(remapped.document, name, attributes)) {
-        out.plan.diagnostics.push_back(*error);
+      if (Status error = assignBulge(remapped.document, name, attributes); !error.ok()) {
+        out.plan.diagnostics.insert(out.plan.diagnostics.end(), error.diagnostics.begin(),
+                                    error.diagnostics.end());
         out.scenes.clear();
         return out;
       }
@@ -310,16 +311,18 @@ SceneCopyResult copyScenes(const fs::path& from_dir, const fs::path& to_dir,
     for (auto& [name, attributes] : scene.joints) {
       const std::int32_t from = attributes.code;
       attributes.code = remapCode(remap, from);
-      if (std::optional<Diagnostic> error = assignBulge(document, name, attributes)) {
-        result.diagnostics.push_back(*error);
+      if (Status error = assignBulge(document, name, attributes); !error.ok()) {
+        result.diagnostics.insert(result.diagnostics.end(), error.diagnostics.begin(),
+                                  error.diagnostics.end());
         failed = true;
         break;
       }
       joints.push_back({scene.item.to, name, from, attributes.code});
     }
     if (failed) continue;
-    if (std::optional<Diagnostic> error = saveScene(document, scene.item.to)) {
-      result.diagnostics.push_back(*error);
+    if (Status error = saveScene(document, scene.item.to); !error.ok()) {
+      result.diagnostics.insert(result.diagnostics.end(), error.diagnostics.begin(),
+                                error.diagnostics.end());
       continue;
     }
     result.written.push_back(scene.item.to);

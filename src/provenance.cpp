@@ -12,6 +12,7 @@
 #include "quoting.h"
 #include "scene_impl.h"
 #include "scene_uri.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -309,8 +310,8 @@ ProvenanceRead parseProvenanceJson(std::string_view text) {
   return read;
 }
 
-std::optional<Diagnostic> stampProvenance(SceneDocument& document,
-                                          const BakeProvenance& provenance) {
+static std::optional<Diagnostic> stampOnce(SceneDocument& document,
+                                           const BakeProvenance& provenance) {
   SceneImpl& impl = SceneAccess::get(document);
   Json record = Json::parse(provenanceToJson(provenance).dump());
   Json extras = Json::object();
@@ -332,6 +333,10 @@ std::optional<Diagnostic> stampProvenance(SceneDocument& document,
   }
   impl.model.asset.extras = jsonToValue(extras);
   return std::nullopt;
+}
+
+Status stampProvenance(SceneDocument& document, const BakeProvenance& provenance) {
+  return statusOf(stampOnce(document, provenance));
 }
 
 std::optional<std::string> gltfJsonText(const std::filesystem::path& path, std::string& error,

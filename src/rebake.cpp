@@ -248,9 +248,11 @@ TargetBake bakeTarget(const BakeTarget& target, const Catalogue& catalogue,
   result.diagnostics.insert(result.diagnostics.end(), baked.diagnostics.begin(),
                             baked.diagnostics.end());
   if (!baked.ok()) return result;
-  if (std::optional<Diagnostic> stamp = stampProvenance(
-          document, makeProvenance(document, *loaded.content, catalogue, options))) {
-    result.diagnostics.push_back(*stamp);
+  if (Status stamp =
+          stampProvenance(document, makeProvenance(document, *loaded.content, catalogue, options));
+      !stamp.ok()) {
+    result.diagnostics.insert(result.diagnostics.end(), stamp.diagnostics.begin(),
+                              stamp.diagnostics.end());
     return result;
   }
   std::error_code ec;
@@ -260,8 +262,9 @@ TargetBake bakeTarget(const BakeTarget& target, const Catalogue& catalogue,
         "cannot make the folder {}: {}", quotePath(target.output.parent_path()), ec.message())));
     return result;
   }
-  if (std::optional<Diagnostic> saved = saveScene(document, target.output)) {
-    result.diagnostics.push_back(*saved);
+  if (Status saved = saveScene(document, target.output); !saved.ok()) {
+    result.diagnostics.insert(result.diagnostics.end(), saved.diagnostics.begin(),
+                              saved.diagnostics.end());
     return result;
   }
   result.ok = true;

@@ -92,16 +92,18 @@ ReferenceScan recodeReferences(const std::filesystem::path& wire_dir, std::int32
     bool touched = false;
     for (auto& [name, attributes] : joints) {
       attributes.code = to;
-      if (std::optional<Diagnostic> error = assignBulge(document, name, attributes)) {
-        changed.diagnostics.push_back(*error);
+      if (Status error = assignBulge(document, name, attributes); !error.ok()) {
+        changed.diagnostics.insert(changed.diagnostics.end(), error.diagnostics.begin(),
+                                   error.diagnostics.end());
         continue;
       }
       changed.references.push_back({file, name, to});
       touched = true;
     }
     if (!touched) continue;
-    if (std::optional<Diagnostic> error = saveScene(document, file)) {
-      changed.diagnostics.push_back(*error);
+    if (Status error = saveScene(document, file); !error.ok()) {
+      changed.diagnostics.insert(changed.diagnostics.end(), error.diagnostics.begin(),
+                                 error.diagnostics.end());
     }
   }
   return changed;

@@ -6,6 +6,7 @@
 #include "quoting.h"
 #include "scene_impl.h"
 #include "scene_read.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -127,8 +128,8 @@ void refreshBulge(SceneImpl& impl, int node) {
 
 }  // namespace
 
-std::optional<Diagnostic> assignBulge(SceneDocument& document, std::string_view joint_name,
-                                      const BulgeAttributes& attributes) {
+static std::optional<Diagnostic> assignOnce(SceneDocument& document, std::string_view joint_name,
+                                            const BulgeAttributes& attributes) {
   auto& impl = SceneAccess::get(document);
   try {
     const auto found = findJoint(impl, joint_name);
@@ -177,7 +178,13 @@ std::optional<Diagnostic> assignBulge(SceneDocument& document, std::string_view 
   }
 }
 
-std::optional<Diagnostic> unassignBulge(SceneDocument& document, std::string_view joint_name) {
+Status assignBulge(SceneDocument& document, std::string_view joint_name,
+                   const BulgeAttributes& attributes) {
+  return statusOf(assignOnce(document, joint_name, attributes));
+}
+
+static std::optional<Diagnostic> unassignOnce(SceneDocument& document,
+                                              std::string_view joint_name) {
   auto& impl = SceneAccess::get(document);
   try {
     const auto found = findJoint(impl, joint_name);
@@ -195,6 +202,10 @@ std::optional<Diagnostic> unassignBulge(SceneDocument& document, std::string_vie
   } catch (const std::exception& e) {
     return sceneError(impl, std::string("internal error while unassigning: ") + e.what());
   }
+}
+
+Status unassignBulge(SceneDocument& document, std::string_view joint_name) {
+  return statusOf(unassignOnce(document, joint_name));
 }
 
 std::vector<BulgeReference> bulgeReferences(const SceneDocument& document) {

@@ -11,6 +11,7 @@
 #include "bulgekit/scene.h"
 #include "scene_impl.h"
 #include "scene_write.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -66,9 +67,9 @@ void appendNumber(std::string& out, float v) {
 
 }  // namespace
 
-std::optional<Diagnostic> replaceWithDeformedMeshes(SceneDocument& document,
-                                                    std::span<const DeformedPrimitive> deformed,
-                                                    int animation, double time) {
+static std::optional<Diagnostic> replaceOnce(SceneDocument& document,
+                                             std::span<const DeformedPrimitive> deformed,
+                                             int animation, double time) {
   auto& impl = SceneAccess::get(document);
   auto& model = impl.model;
   try {
@@ -144,6 +145,12 @@ std::optional<Diagnostic> replaceWithDeformedMeshes(SceneDocument& document,
   } catch (const std::exception& e) {
     return sceneError(impl, std::string("internal error while replacing meshes: ") + e.what());
   }
+}
+
+Status replaceWithDeformedMeshes(SceneDocument& document,
+                                 std::span<const DeformedPrimitive> deformed, int animation,
+                                 double time) {
+  return statusOf(replaceOnce(document, deformed, animation, time));
 }
 
 std::vector<DeformedPrimitive> deformedInWorldSpace(const SceneDocument& document,
@@ -226,9 +233,9 @@ std::string formatObj(const SceneDocument& document, std::span<const DeformedPri
   return out;
 }
 
-std::optional<Diagnostic> writeObj(const SceneDocument& document,
-                                   std::span<const DeformedPrimitive> deformed,
-                                   const std::filesystem::path& path) {
+static std::optional<Diagnostic> writeObjOnce(const SceneDocument& document,
+                                              std::span<const DeformedPrimitive> deformed,
+                                              const std::filesystem::path& path) {
   const auto& impl = SceneAccess::get(document);
   try {
     if (auto error = checkDeformed(impl, deformed)) return error;
@@ -244,6 +251,11 @@ std::optional<Diagnostic> writeObj(const SceneDocument& document,
     d.message = path.string() + ": internal error while writing: " + e.what();
     return d;
   }
+}
+
+Status writeObj(const SceneDocument& document, std::span<const DeformedPrimitive> deformed,
+                const std::filesystem::path& path) {
+  return statusOf(writeObjOnce(document, deformed, path));
 }
 
 }  // namespace bulgekit

@@ -6,6 +6,7 @@
 #include "posix_file.h"
 #include "quoting.h"
 #include "scene_impl.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -390,17 +391,18 @@ SceneBytes encodeScene(const SceneDocument& document, bool binary) {
   try {
     if (auto error = encodeBytes(impl, binary, nullptr, result.bytes)) {
       result.bytes.clear();
-      result.error = sceneError(impl, *error);
+      result.diagnostics.push_back(sceneError(impl, *error));
     }
   } catch (const std::exception& e) {
     result.bytes.clear();
-    result.error = sceneError(impl, std::string("internal error while writing: ") + e.what());
+    result.diagnostics.push_back(
+        sceneError(impl, std::string("internal error while writing: ") + e.what()));
   }
   return result;
 }
 
-std::optional<Diagnostic> saveScene(const SceneDocument& document,
-                                    const std::filesystem::path& path) {
+static std::optional<Diagnostic> saveOnce(const SceneDocument& document,
+                                          const std::filesystem::path& path) {
   const auto& impl = SceneAccess::get(document);
   try {
     std::string ext = path.extension().string();
@@ -418,6 +420,10 @@ std::optional<Diagnostic> saveScene(const SceneDocument& document,
   } catch (const std::exception& e) {
     return writeError(path, std::string("internal error while writing: ") + e.what());
   }
+}
+
+Status saveScene(const SceneDocument& document, const std::filesystem::path& path) {
+  return statusOf(saveOnce(document, path));
 }
 
 }  // namespace bulgekit

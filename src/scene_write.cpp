@@ -169,8 +169,8 @@ MorphTargetsAdded addMorphTargets(SceneDocument& document, std::size_t primitive
   MorphTargetsAdded result;
   try {
     if (primitive >= impl.primitives.size()) {
-      result.error =
-          sceneError(impl, "skinned primitive " + std::to_string(primitive) + " does not exist");
+      result.diagnostics.push_back(
+          sceneError(impl, "skinned primitive " + std::to_string(primitive) + " does not exist"));
       return result;
     }
     const SkinnedPrimitive& p = impl.primitives[primitive];
@@ -178,16 +178,16 @@ MorphTargetsAdded addMorphTargets(SceneDocument& document, std::size_t primitive
     for (const auto& target : targets) {
       if (target.position_deltas.size() != values ||
           (!target.normal_deltas.empty() && target.normal_deltas.size() != values)) {
-        result.error =
+        result.diagnostics.push_back(
             sceneError(impl, p.name + ": morph target '" + target.name + "' has " +
                                  std::to_string(target.position_deltas.size()) + " position and " +
                                  std::to_string(target.normal_deltas.size()) +
-                                 " normal values for " + std::to_string(values / 3) + " vertices");
+                                 " normal values for " + std::to_string(values / 3) + " vertices"));
         return result;
       }
       if (!allFinite(target.position_deltas) || !allFinite(target.normal_deltas)) {
-        result.error =
-            sceneError(impl, p.name + ": morph target '" + target.name + "' holds NaN or infinity");
+        result.diagnostics.push_back(sceneError(
+            impl, p.name + ": morph target '" + target.name + "' holds NaN or infinity"));
         return result;
       }
     }
@@ -303,8 +303,8 @@ MorphTargetsAdded addMorphTargets(SceneDocument& document, std::size_t primitive
     decodeAnimations(impl, ignored);
     return result;
   } catch (const std::exception& e) {
-    result.error =
-        sceneError(impl, std::string("internal error while adding morph targets: ") + e.what());
+    result.diagnostics.push_back(
+        sceneError(impl, std::string("internal error while adding morph targets: ") + e.what()));
     return result;
   }
 }
@@ -342,7 +342,7 @@ MorphAnimationAdded addMorphWeightAnimation(SceneDocument& document, int mesh_no
   auto& model = impl.model;
   MorphAnimationAdded result;
   const auto fail = [&](std::string message) {
-    result.error = sceneError(impl, std::move(message));
+    result.diagnostics.push_back(sceneError(impl, std::move(message)));
     return result;
   };
   try {

@@ -30,7 +30,7 @@ SceneDocument bulgedArm(std::int32_t code = 2) {
   BulgeAttributes attributes;
   attributes.code = code;
   attributes.angle = 90;
-  EXPECT_FALSE(assignBulge(scene, "shoulder", attributes).has_value());
+  EXPECT_TRUE(assignBulge(scene, "shoulder", attributes).ok());
   return scene;
 }
 
@@ -238,7 +238,7 @@ TEST(Character, BakedWeightsStayWithinToleranceBetweenKeys) {
 TEST(Character, BakeFollowsAStepSampler) {
   SceneDocument linear = bulgedArm();
   const SceneBytes bytes = encodeScene(linear, false);
-  ASSERT_FALSE(bytes.error.has_value());
+  ASSERT_TRUE(bytes.ok());
   std::string text(bytes.bytes.begin(), bytes.bytes.end());
   const std::string from = "\"LINEAR\"";  // only an interpolation is spelt so
   const auto at = text.find(from);
@@ -298,7 +298,7 @@ TEST(Character, SparseAndQuantizedTargetsReadBack) {
     EXPECT_LT(bake.targets[0].moved_vertices, bake.targets[0].vertex_count / 2);
     // Through the bytes a viewer gets.
     const SceneBytes bytes = encodeScene(baked, true);
-    ASSERT_FALSE(bytes.error.has_value());
+    ASSERT_TRUE(bytes.ok());
     SceneLoadResult loaded = loadSceneFromMemory(bytes.bytes, "baked.glb");
     ASSERT_TRUE(loaded.document.has_value());
     const std::vector<MorphTarget> targets = readMorphTargets(*loaded.document, 0);
@@ -338,14 +338,14 @@ TEST(Character, DenseTargetsFloatAndQuantizedValidate) {
     MorphTargetOptions options;
     options.quantize = quantize;
     MorphTargetsAdded added = addMorphTargets(scene, 0, std::span(&target, 1), options);
-    ASSERT_FALSE(added.error.has_value());
+    ASSERT_TRUE(added.ok());
     ASSERT_EQ(added.encodings.size(), 1u);
     EXPECT_FALSE(added.encodings[0].sparse_positions);
     EXPECT_FALSE(added.encodings[0].sparse_normals);
     EXPECT_EQ(added.encodings[0].quantized, quantize);
     const auto dir = makeScratchDir(quantize ? "dense_quantized" : "dense_float");
     const auto file = dir / "dense.glb";
-    ASSERT_FALSE(saveScene(scene, file).has_value());
+    ASSERT_TRUE(saveScene(scene, file).ok());
     std::string report;
     EXPECT_TRUE(validatorAccepts(file, &report)) << report;
     SceneLoadResult loaded = loadScene(file);
@@ -384,7 +384,7 @@ TEST(Character, BakedArmPassesTheKhronosValidator) {
   ASSERT_TRUE(bakeCharacter(scene, defaultCatalogue()).ok());
   const auto dir = makeScratchDir("character_validator");
   const auto file = dir / "arm_bulged.glb";
-  ASSERT_FALSE(saveScene(scene, file).has_value());
+  ASSERT_TRUE(saveScene(scene, file).ok());
   std::string report;
   EXPECT_TRUE(validatorAccepts(file, &report)) << report;
 }
@@ -433,7 +433,7 @@ TEST(Character, RealCharacterBakesAndValidates) {
     attributes.code = a.code;
     attributes.mirror = a.mirror;
     attributes.factor = 1.5;
-    ASSERT_FALSE(assignBulge(scene, a.joint, attributes).has_value()) << a.joint;
+    ASSERT_TRUE(assignBulge(scene, a.joint, attributes).ok()) << a.joint;
   }
   const Catalogue catalogue = defaultCatalogue();
   CharacterBind bind = bindCharacter(scene, catalogue);
@@ -477,7 +477,7 @@ TEST(Character, RealCharacterBakesAndValidates) {
   // still hold the weights within 0.1 % of the factor between them.
   EXPECT_LE(largestWeightError(unbaked, scene, bind.character, 700), 0.001 + 1e-6);
   const auto baked = dir / "BCN_Epileptic_bulged.glb";
-  ASSERT_FALSE(saveScene(scene, baked).has_value());
+  ASSERT_TRUE(saveScene(scene, baked).ok());
   std::string report;
   EXPECT_TRUE(validatorAccepts(baked, &report)) << report;
 }

@@ -195,7 +195,7 @@ TEST_F(FileIoTest, TheTemporaryHasAnUnpredictableNameAndTheFinalModeFromTheStart
 TEST_F(FileIoTest, TheSceneWriterNeverMakesAPrivateSceneReadable) {
   const fs::path dir = scratch("scene_mode");
   const fs::path scene = dir / "arm.glb";
-  ASSERT_FALSE(bulgekit::saveScene(bulgekit::makeDemoArmScene(), scene));
+  ASSERT_TRUE(bulgekit::saveScene(bulgekit::makeDemoArmScene(), scene).ok());
   ASSERT_EQ(::chmod(scene.c_str(), 0600), 0);
   const int status = inChildWithFault(
       "exit_after_create", [&] { (void)bulgekit::saveScene(bulgekit::makeDemoArmScene(), scene); });
@@ -204,7 +204,7 @@ TEST_F(FileIoTest, TheSceneWriterNeverMakesAPrivateSceneReadable) {
   ASSERT_EQ(left.size(), 1u);
   EXPECT_EQ(modeOf(left[0]), 0600u);
   // And the save that completes keeps it private.
-  ASSERT_FALSE(bulgekit::saveScene(bulgekit::makeDemoArmScene(), scene));
+  ASSERT_TRUE(bulgekit::saveScene(bulgekit::makeDemoArmScene(), scene).ok());
   EXPECT_EQ(modeOf(scene), 0600u);
   EXPECT_TRUE(temporariesIn(dir).empty()) << "the killed writer's temporary is cleaned up";
 }

@@ -134,7 +134,7 @@ TEST(Import, CopiesTexturesOnlyFromBesideTheSource) {
   ASSERT_TRUE(good.document);
   ASSERT_EQ(good.textures.size(), 1u);
   EXPECT_EQ(good.textures[0].uri, "good_ok.png");
-  ASSERT_EQ(saveImport(good, dir / "out" / "good.glb"), std::nullopt);
+  ASSERT_TRUE(saveImport(good, dir / "out" / "good.glb").ok());
   EXPECT_EQ(readText(dir / "out" / "good_ok.png"), readText(png));
   EXPECT_TRUE(std::filesystem::is_regular_file(dir / "out" / "good.glb"));
 

@@ -123,11 +123,11 @@ class JournalTest : public ::testing::Test {
       for (const char* joint : {"shoulder", "elbow"}) {
         BulgeAttributes attributes;
         attributes.code = 105;
-        EXPECT_FALSE(assignBulge(*loaded.document, joint, attributes));
+        EXPECT_TRUE(assignBulge(*loaded.document, joint, attributes).ok());
       }
       const std::string new_name = fmt::format(".bulge-journal.0123456789abcdef.new.{}", name);
       const std::string old_name = fmt::format(".bulge-journal.0123456789abcdef.old.{}", name);
-      EXPECT_FALSE(saveScene(*loaded.document, project_.wire() / new_name));
+      EXPECT_TRUE(saveScene(*loaded.document, project_.wire() / new_name).ok());
       EXPECT_EQ(::link(scene.c_str(), (project_.wire() / old_name).c_str()), 0);
       new_scene_ = readText(project_.wire() / new_name);
       scenes.push_back({{"path", fmt::format("wire/{}", name)},
@@ -292,7 +292,7 @@ TEST_F(JournalTest, AStaleSceneSaveIsRefused) {
   ASSERT_TRUE(loaded.document);
   BulgeAttributes attributes;
   attributes.code = 2;
-  ASSERT_FALSE(assignBulge(*loaded.document, "elbow", attributes));
+  ASSERT_TRUE(assignBulge(*loaded.document, "elbow", attributes).ok());
   // Someone saves the scene between our read and our save.
   writeText(scene, sceneText(6));
   const SceneSaveResult stale = saveSceneChecked(*loaded.document, scene, *expected, true);

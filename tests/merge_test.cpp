@@ -169,11 +169,11 @@ void writeScenes(const fs::path& wire) {
     BulgeAttributes elbow;
     elbow.code = 2;
     elbow.factor = 0.5;
-    ASSERT_FALSE(assignBulge(scene, "elbow", elbow));
+    ASSERT_TRUE(assignBulge(scene, "elbow", elbow).ok());
     BulgeAttributes shoulder;
     shoulder.code = 5;
-    ASSERT_FALSE(assignBulge(scene, "shoulder", shoulder));
-    ASSERT_FALSE(saveScene(scene, wire / name));
+    ASSERT_TRUE(assignBulge(scene, "shoulder", shoulder).ok());
+    ASSERT_TRUE(saveScene(scene, wire / name).ok());
   }
 }
 

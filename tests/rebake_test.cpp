@@ -145,8 +145,8 @@ TEST(StaleReasons, FollowTheRecordOfARealBake) {
   SceneDocument arm = makeDemoArmScene();
   BulgeAttributes biceps;
   biceps.code = 2;
-  ASSERT_FALSE(assignBulge(arm, "shoulder", biceps));
-  ASSERT_FALSE(saveScene(arm, root / "wire" / "arm.gltf"));
+  ASSERT_TRUE(assignBulge(arm, "shoulder", biceps).ok());
+  ASSERT_TRUE(saveScene(arm, root / "wire" / "arm.gltf").ok());
   const LoadResult load = loadCatalogue(projectCatalogue(init.project));
   ASSERT_TRUE(load.ok());
   const Catalogue& catalogue = load.read.catalogue;

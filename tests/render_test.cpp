@@ -297,7 +297,7 @@ TEST(RenderScene, RefusesAnUnknownCode) {
   SceneDocument arm = makeDemoArmScene();
   BulgeAttributes attributes;
   attributes.code = 987654;
-  ASSERT_FALSE(assignBulge(arm, "shoulder", attributes).has_value());
+  ASSERT_TRUE(assignBulge(arm, "shoulder", attributes).ok());
   SceneRenderOptions options;
   options.size = 64;
   const SceneRenderResult result = renderScene(arm, defaultCatalogue(), options);
@@ -314,7 +314,7 @@ TEST(RenderScene, ComparesTheDemoArmAtFullBend) {
   SceneDocument arm = makeDemoArmScene();
   BulgeAttributes attributes;
   attributes.code = 2;  // Biceps
-  ASSERT_FALSE(assignBulge(arm, "shoulder", attributes).has_value());
+  ASSERT_TRUE(assignBulge(arm, "shoulder", attributes).ok());
   SceneRenderOptions options;
   options.size = 200;
   options.time = 1.0;  // the elbow at 120°, past bulge_angle: the bulge is full

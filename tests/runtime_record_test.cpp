@@ -69,18 +69,18 @@ void expectAxisX(const Json& axis) {
 Json bakedArm(const std::string& name, const BulgeAttributes& attributes, bool quantize = false,
               SceneDocument* keep = nullptr) {
   const fs::path dir = makeScratchDir("runtime_" + name);
-  EXPECT_FALSE(saveScene(makeDemoArmScene(), dir / "arm.glb").has_value());
+  EXPECT_TRUE(saveScene(makeDemoArmScene(), dir / "arm.glb").ok());
   SceneLoadResult loaded = loadScene(dir / "arm.glb");
   EXPECT_TRUE(loaded.document.has_value());
   if (!loaded.document) return Json();
   SceneDocument scene = std::move(*loaded.document);
-  EXPECT_FALSE(assignBulge(scene, "shoulder", attributes).has_value());
+  EXPECT_TRUE(assignBulge(scene, "shoulder", attributes).ok());
   BakeOptions options;
   options.quantize = quantize;
   BakeResult bake = bakeCharacter(scene, defaultCatalogue(), options);
   EXPECT_TRUE(bake.ok());
   const fs::path file = dir / "baked.glb";
-  EXPECT_FALSE(saveScene(scene, file).has_value());
+  EXPECT_TRUE(saveScene(scene, file).ok());
   if (keep) *keep = std::move(scene);
   return readJson(file);
 }

@@ -376,8 +376,8 @@ TEST(DemoArm, BindPoseIsIdentityAndTheElbowFoldsForward) {
 TEST(DemoArm, PassesTheValidatorAsGltfAndGlb) {
   const fs::path dir = scratch("demo_valid");
   const SceneDocument arm = makeDemoArmScene();
-  ASSERT_FALSE(saveScene(arm, dir / "arm.glb"));
-  ASSERT_FALSE(saveScene(arm, dir / "arm.gltf"));
+  ASSERT_TRUE(saveScene(arm, dir / "arm.glb").ok());
+  ASSERT_TRUE(saveScene(arm, dir / "arm.gltf").ok());
   EXPECT_VALID_GLTF(dir / "arm.glb");
   EXPECT_VALID_GLTF(dir / "arm.gltf");
 }
@@ -387,7 +387,7 @@ TEST(DemoArm, SurvivesSaveAndLoadAsGltfAndGlb) {
   const SceneDocument arm = makeDemoArmScene();
   for (const char* file : {"arm.gltf", "arm.glb"}) {
     SCOPED_TRACE(file);
-    ASSERT_FALSE(saveScene(arm, dir / file));
+    ASSERT_TRUE(saveScene(arm, dir / file).ok());
     const auto loaded = loadScene(dir / file);
     ASSERT_TRUE(loaded.document) << allMessages(loaded.diagnostics);
     EXPECT_TRUE(loaded.diagnostics.empty()) << allMessages(loaded.diagnostics);
@@ -414,7 +414,7 @@ TEST(DemoArm, SurvivesSaveAndLoadAsGltfAndGlb) {
     }
     // Saving what was read again gives the same file.
     const std::string again = std::string("again_") + file;
-    ASSERT_FALSE(saveScene(*loaded.document, dir / again));
+    ASSERT_TRUE(saveScene(*loaded.document, dir / again).ok());
     EXPECT_EQ(readBytes(dir / file), readBytes(dir / again));
   }
 }
@@ -862,7 +862,7 @@ TEST(BadInput, JsonAndContainerProblems) {
 TEST(BadInput, TruncatedGlbAtEveryLength) {
   const SceneDocument arm = makeDemoArmScene();
   const auto glb = encodeScene(arm, true);
-  ASSERT_FALSE(glb.error);
+  ASSERT_TRUE(glb.ok());
   const auto whole = loadSceneFromMemory(glb.bytes, "arm.glb");
   ASSERT_TRUE(whole.document) << allMessages(whole.diagnostics);
   std::size_t step = 1;
@@ -1332,7 +1332,7 @@ TEST(JointAttributes, BadTypesAreErrorsThatKeepTheDocument) {
     }
     // assign repairs it.
     SceneDocument document = *loaded.document;
-    EXPECT_FALSE(assignBulge(document, "root", bulge(3)));
+    EXPECT_TRUE(assignBulge(document, "root", bulge(3)).ok());
     EXPECT_EQ(sceneSkins(document)[0].skeleton.joints[0].bulge->code, 3);
   }
 }
@@ -1351,9 +1351,9 @@ TEST(JointAttributes, AssignAndUnassignKeepOtherExtras) {
   ASSERT_TRUE(loaded.document);
   SceneDocument& doc = *loaded.document;
   const BulgeAttributes attributes{12, 0.75, 60, true, "tip"};
-  ASSERT_FALSE(assignBulge(doc, "root", attributes));
+  ASSERT_TRUE(assignBulge(doc, "root", attributes).ok());
   EXPECT_EQ(*sceneSkins(doc)[0].skeleton.joints[0].bulge, attributes);
-  ASSERT_FALSE(saveScene(doc, dir / "assigned.gltf"));
+  ASSERT_TRUE(saveScene(doc, dir / "assigned.gltf").ok());
   const Json written = readJson(dir / "assigned.gltf");
   Json expected = other;
   expected["bulge_code"] = 12;
@@ -1368,16 +1368,16 @@ TEST(JointAttributes, AssignAndUnassignKeepOtherExtras) {
   ASSERT_TRUE(reread.document) << allMessages(reread.diagnostics);
   EXPECT_EQ(*sceneSkins(*reread.document)[0].skeleton.joints[0].bulge, attributes);
   // An empty driver removes the key.
-  ASSERT_FALSE(assignBulge(*reread.document, "root", BulgeAttributes{12, 0.75, 60, true, ""}));
-  ASSERT_FALSE(unassignBulge(*reread.document, "root"));
+  ASSERT_TRUE(assignBulge(*reread.document, "root", BulgeAttributes{12, 0.75, 60, true, ""}).ok());
+  ASSERT_TRUE(unassignBulge(*reread.document, "root").ok());
   EXPECT_FALSE(sceneSkins(*reread.document)[0].skeleton.joints[0].bulge);
-  ASSERT_FALSE(saveScene(*reread.document, dir / "unassigned.gltf"));
+  ASSERT_TRUE(saveScene(*reread.document, dir / "unassigned.gltf").ok());
   EXPECT_EQ(readJson(dir / "unassigned.gltf")["nodes"][1]["extras"], other);
   // Unassigning the only keys removes extras altogether; unassigning nothing is fine.
-  ASSERT_FALSE(unassignBulge(*reread.document, "tip"));
-  ASSERT_FALSE(saveScene(*reread.document, dir / "unassigned2.gltf"));
+  ASSERT_TRUE(unassignBulge(*reread.document, "tip").ok());
+  ASSERT_TRUE(saveScene(*reread.document, dir / "unassigned2.gltf").ok());
   EXPECT_EQ(readJson(dir / "unassigned2.gltf")["nodes"][2]["extras"], (Json{{"keep", true}}));
-  EXPECT_FALSE(unassignBulge(*reread.document, "tip"));
+  EXPECT_TRUE(unassignBulge(*reread.document, "tip").ok());
   // The rest of the file did not change.
   Json a = readJson(dir / "assigned.gltf");
   Json b = readJson(dir / "unassigned2.gltf");
@@ -1396,8 +1396,8 @@ TEST(JointAttributes, AssignErrors) {
   auto loaded = load(g);
   ASSERT_TRUE(loaded.document) << allMessages(loaded.diagnostics);
   SceneDocument& doc = *loaded.document;
-  const auto message = [&](const std::optional<Diagnostic>& d) {
-    return d ? d->message : std::string("(no error)");
+  const auto message = [&](const Status& status) {
+    return !status.ok() ? std::string(status.message()) : std::string("(no error)");
   };
   EXPECT_EQ(message(assignBulge(doc, "nobody", bulge(1))),
             "test.gltf: no joint called 'nobody' (no node has that name)");
@@ -1405,7 +1405,7 @@ TEST(JointAttributes, AssignErrors) {
             "test.gltf: node 'body' is not a joint of any skin");
   EXPECT_EQ(message(unassignBulge(doc, "loose")),
             "test.gltf: node 'loose' is not a joint of any skin");
-  EXPECT_FALSE(assignBulge(doc, "tip", bulge(1)));  // the joint called tip, not the other node
+  EXPECT_TRUE(assignBulge(doc, "tip", bulge(1)).ok());  // the joint called tip, not the other node
   EXPECT_EQ(message(assignBulge(doc, "root", bulge(-3))),
             "test.gltf: joint 'root': bulge code -3 is outside 0..2147483647");
   EXPECT_NE(message(assignBulge(doc, "root", bulge(1, std::nan(""))))
@@ -1435,8 +1435,8 @@ RC_GTEST_PROP(JointAttributes, AssignedValuesSurviveSaveAndLoad, ()) {
   attributes.driver = *rc::gen::element(std::string(), std::string("tip"), std::string("root"));
   auto loaded = load(skinnedTriangle());
   RC_ASSERT(loaded.document.has_value());
-  RC_ASSERT(!assignBulge(*loaded.document, "root", attributes));
-  RC_ASSERT(!saveScene(*loaded.document, dir / "p.glb"));
+  RC_ASSERT(assignBulge(*loaded.document, "root", attributes).ok());
+  RC_ASSERT(saveScene(*loaded.document, dir / "p.glb").ok());
   const auto reread = loadScene(dir / "p.glb");
   RC_ASSERT(reread.document.has_value());
   RC_ASSERT(*sceneSkins(*reread.document)[0].skeleton.joints[0].bulge == attributes);
@@ -1530,7 +1530,7 @@ TEST(Saving, UnchangedSceneIsWrittenBackAsRead) {
 
   // Same folder: everything as read, the external .bin kept (not rewritten).
   const auto bin_time = fs::last_write_time(dir / "rich.bin");
-  ASSERT_FALSE(saveScene(*loaded.document, dir / "copy.gltf"));
+  ASSERT_TRUE(saveScene(*loaded.document, dir / "copy.gltf").ok());
   const Json copy = readJson(dir / "copy.gltf");
   expectSameExceptBuffers(source, copy);
   EXPECT_EQ(copy["buffers"], source["buffers"]);
@@ -1538,7 +1538,7 @@ TEST(Saving, UnchangedSceneIsWrittenBackAsRead) {
 
   // Another folder: the buffer is embedded, with the same bytes.
   fs::create_directories(dir / "elsewhere");
-  ASSERT_FALSE(saveScene(*loaded.document, dir / "elsewhere" / "copy.gltf"));
+  ASSERT_TRUE(saveScene(*loaded.document, dir / "elsewhere" / "copy.gltf").ok());
   const Json moved = readJson(dir / "elsewhere" / "copy.gltf");
   expectSameExceptBuffers(source, moved);
   const std::string uri = moved["buffers"][0]["uri"];
@@ -1547,7 +1547,7 @@ TEST(Saving, UnchangedSceneIsWrittenBackAsRead) {
   EXPECT_EQ(moved["buffers"][0]["extras"], source["buffers"][0]["extras"]);
 
   // GLB: the same JSON, the buffer in the BIN chunk.
-  ASSERT_FALSE(saveScene(*loaded.document, dir / "copy.glb"));
+  ASSERT_TRUE(saveScene(*loaded.document, dir / "copy.glb").ok());
   const Json glb = readJson(dir / "copy.glb");
   expectSameExceptBuffers(source, glb);
   EXPECT_FALSE(glb["buffers"][0].contains("uri"));
@@ -1558,7 +1558,7 @@ TEST(Saving, UnchangedSceneIsWrittenBackAsRead) {
   // And back: glb -> glb is byte for byte.
   const auto reread = loadScene(dir / "copy.glb");
   ASSERT_TRUE(reread.document) << allMessages(reread.diagnostics);
-  ASSERT_FALSE(saveScene(*reread.document, dir / "copy2.glb"));
+  ASSERT_TRUE(saveScene(*reread.document, dir / "copy2.glb").ok());
   EXPECT_EQ(readBytes(dir / "copy.glb"), readBytes(dir / "copy2.glb"));
 }
 
@@ -1570,12 +1570,12 @@ TEST(Saving, ExternalImagesKeepTheirUriOrAreEmbeddedWhenMoved) {
   bulgekit::testing::writeText(dir / "scene.gltf", g.text());
   const auto loaded = loadScene(dir / "scene.gltf");
   ASSERT_TRUE(loaded.document) << allMessages(loaded.diagnostics);
-  ASSERT_FALSE(saveScene(*loaded.document, dir / "same.gltf"));
+  ASSERT_TRUE(saveScene(*loaded.document, dir / "same.gltf").ok());
   EXPECT_EQ(readJson(dir / "same.gltf")["images"][0]["uri"], "tex%20ture.png");
-  ASSERT_FALSE(saveScene(*loaded.document, dir / "same.glb"));
+  ASSERT_TRUE(saveScene(*loaded.document, dir / "same.glb").ok());
   EXPECT_EQ(readJson(dir / "same.glb")["images"][0]["uri"], "tex%20ture.png");
   fs::create_directories(dir / "other");
-  ASSERT_FALSE(saveScene(*loaded.document, dir / "other" / "moved.glb"));
+  ASSERT_TRUE(saveScene(*loaded.document, dir / "other" / "moved.glb").ok());
   const std::string uri = readJson(dir / "other" / "moved.glb")["images"][0]["uri"];
   ASSERT_EQ(uri.rfind("data:image/png;base64,", 0), 0u);
   const auto bytes = base64Decode(uri.substr(uri.find(',') + 1));
@@ -1588,19 +1588,19 @@ TEST(Saving, IsAtomicAndReportsErrors) {
   bulgekit::testing::writeText(dir / "arm.glb", "old");
   fs::permissions(dir / "arm.glb",
                   fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
-  ASSERT_FALSE(saveScene(arm, dir / "arm.glb"));
+  ASSERT_TRUE(saveScene(arm, dir / "arm.glb").ok());
   EXPECT_EQ(fs::status(dir / "arm.glb").permissions() & fs::perms::all,
             fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
   std::size_t files = 0;
   for ([[maybe_unused]] const auto& entry : fs::directory_iterator(dir)) ++files;
   EXPECT_EQ(files, 1u);  // no temporary file left behind
   const auto error = saveScene(arm, dir / "no" / "such" / "dir" / "arm.glb");
-  ASSERT_TRUE(error);
-  EXPECT_NE(error->message.find("arm.glb: cannot create a temporary file beside it"),
+  ASSERT_FALSE(error.ok());
+  EXPECT_NE(error.message().find("arm.glb: cannot create a temporary file beside it"),
             std::string::npos)
-      << error->message;
+      << error.message();
   const auto memory = encodeScene(arm, false);
-  ASSERT_FALSE(memory.error);
+  ASSERT_TRUE(memory.ok());
   EXPECT_TRUE(loadSceneFromMemory(memory.bytes, "memory.gltf").document);
 }
 
@@ -1640,13 +1640,13 @@ TEST(Writing, ObjKeepsTheVertexOrderOfEachPrimitive) {
       "o tri[0]\nv 0 0 0\nv 1 0 0\nv 0 1 0.5\nf 1 2 3\n"
       "o tri[1]\nv 9 8 7\nv 6 5 4\nv 3 2 1e-07\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nf 6//6 4//4 5//5\n");
   const fs::path dir = scratch("obj");
-  ASSERT_FALSE(writeObj(*loaded.document, deformed, dir / "out.obj"));
+  ASSERT_TRUE(writeObj(*loaded.document, deformed, dir / "out.obj").ok());
   EXPECT_EQ(bulgekit::testing::readText(dir / "out.obj"), obj);
   deformed[1].positions.pop_back();
   const auto error = writeObj(*loaded.document, deformed, dir / "bad.obj");
-  ASSERT_TRUE(error);
-  EXPECT_NE(error->message.find("tri[1]: 8 position values for 3 vertices"), std::string::npos)
-      << error->message;
+  ASSERT_FALSE(error.ok());
+  EXPECT_NE(error.message().find("tri[1]: 8 position values for 3 vertices"), std::string::npos)
+      << error.message();
 }
 
 TEST(Writing, DemoArmObjMatchesThePositionAccessorOrder) {
@@ -1673,11 +1673,11 @@ TEST(Writing, DeformedSceneIsAStaticSnapshot) {
   SceneDocument arm = makeDemoArmScene();
   const auto deformed = skinnedAt(arm, 0, 1.0);
   const auto elbow_at_1 = nodeLocalTransforms(arm, 0, 1.0)[2];
-  ASSERT_FALSE(replaceWithDeformedMeshes(arm, deformed, 0, 1.0));
+  ASSERT_TRUE(replaceWithDeformedMeshes(arm, deformed, 0, 1.0).ok());
   EXPECT_TRUE(skinnedPrimitives(arm).empty());
   EXPECT_TRUE(animations(arm).empty());
   expectMatrixNear(nodeLocalTransforms(arm, -1, 0)[2], elbow_at_1, 1e-7);
-  ASSERT_FALSE(saveScene(arm, dir / "deformed.glb"));
+  ASSERT_TRUE(saveScene(arm, dir / "deformed.glb").ok());
   EXPECT_VALID_GLTF(dir / "deformed.glb");
   const Json json = readJson(dir / "deformed.glb");
   EXPECT_FALSE(json.contains("animations"));
@@ -1714,7 +1714,7 @@ TEST(Writing, MorphTargetsAndWeightsPassTheValidator) {
   }
   const std::vector<MorphTarget> targets = {biceps, other};
   const auto added = addMorphTargets(arm, 0, targets);
-  ASSERT_FALSE(added.error) << added.error->message;
+  ASSERT_TRUE(added.ok()) << added.diagnostics.front().message;
   EXPECT_EQ(added.first_target, 0);
   EXPECT_EQ(added.target_count, 2);
   EXPECT_EQ(morphTargetCount(arm, 0), 2);
@@ -1722,9 +1722,9 @@ TEST(Writing, MorphTargetsAndWeightsPassTheValidator) {
   std::vector<float> weights;
   for (double t : infos[0].times) weights.insert(weights.end(), {static_cast<float>(t / 2), 0.25f});
   const auto channel = addMorphWeightAnimation(arm, 0, infos[0].times, weights, 0);
-  ASSERT_FALSE(channel.error) << channel.error->message;
+  ASSERT_TRUE(channel.ok()) << channel.diagnostics.front().message;
   EXPECT_EQ(channel.animation, 0);
-  EXPECT_EQ(addMorphWeightAnimation(arm, 0, infos[0].times, weights, 0).error->message,
+  EXPECT_EQ(addMorphWeightAnimation(arm, 0, infos[0].times, weights, 0).diagnostics.at(0).message,
             "demo_arm: animation 0 already animates the morph weights of node 'arm'");
   const auto weights_at = morphWeightsAt(arm, 0, 0, 1.0);
   ASSERT_EQ(weights_at.size(), 2u);
@@ -1734,7 +1734,7 @@ TEST(Writing, MorphTargetsAndWeightsPassTheValidator) {
 
   for (const char* file : {"baked.glb", "baked.gltf"}) {
     SCOPED_TRACE(file);
-    ASSERT_FALSE(saveScene(arm, dir / file));
+    ASSERT_TRUE(saveScene(arm, dir / file).ok());
     EXPECT_VALID_GLTF(dir / file);
     const Json json = readJson(dir / file);
     EXPECT_EQ(json["meshes"][0]["extras"]["targetNames"], (Json{"biceps", "other"}));
@@ -1761,7 +1761,7 @@ TEST(Writing, MorphTargetsAndWeightsPassTheValidator) {
   // A new animation of its own.
   const auto separate = addMorphWeightAnimation(arm, 0, std::vector<double>{0, 1},
                                                 std::vector<float>{0, 0, 1, 1}, -1, "bulges");
-  ASSERT_FALSE(separate.error);
+  ASSERT_TRUE(separate.ok());
   EXPECT_EQ(separate.animation, 1);
   EXPECT_EQ(animations(arm)[1].name, "bulges");
 }
@@ -1791,11 +1791,11 @@ TEST(Writing, MorphTargetsOnAMultiPrimitiveMeshWithExistingTargets) {
   const std::vector<MorphTarget> targets = {
       {"bulge", std::vector<float>(9, 0.5f), std::vector<float>(9, 0.0f)}};
   const auto added = addMorphTargets(*loaded.document, 0, targets);
-  ASSERT_FALSE(added.error) << added.error->message;
+  ASSERT_TRUE(added.ok()) << added.diagnostics.front().message;
   EXPECT_EQ(added.first_target, 1);
   EXPECT_EQ(added.target_count, 2);
   EXPECT_EQ(morphWeightsAt(*loaded.document, 0, 0, 0.5), (std::vector<double>{0.5, 0}));
-  ASSERT_FALSE(saveScene(*loaded.document, dir / "multi.glb"));
+  ASSERT_TRUE(saveScene(*loaded.document, dir / "multi.glb").ok());
   EXPECT_VALID_GLTF(dir / "multi.glb");
   const Json json = readJson(dir / "multi.glb");
   EXPECT_EQ(json["meshes"][0]["extras"], (Json{{"targetNames", {"smile", "bulge"}}, {"keep", 1}}));
@@ -1811,17 +1811,17 @@ TEST(Writing, MorphTargetsOnAMultiPrimitiveMeshWithExistingTargets) {
   EXPECT_EQ(morphWeightsAt(*reread.document, 0, 0, 1.0), (std::vector<double>{1, 0}));
 
   const std::vector<MorphTarget> wrong = {{"short", std::vector<float>(3, 0.0f), {}}};
-  EXPECT_TRUE(addMorphTargets(*loaded.document, 0, wrong).error);
-  EXPECT_TRUE(addMorphTargets(*loaded.document, 9, targets).error);
-  EXPECT_TRUE(addMorphWeightAnimation(*loaded.document, 0, std::vector<double>{1, 1},
-                                      std::vector<float>(4, 0.0f))
-                  .error);
-  EXPECT_TRUE(addMorphWeightAnimation(*loaded.document, 0, std::vector<double>{0, 1},
-                                      std::vector<float>(3, 0.0f))
-                  .error);
-  EXPECT_TRUE(addMorphWeightAnimation(*loaded.document, 1, std::vector<double>{0},
-                                      std::vector<float>(1, 0.0f))
-                  .error);
+  EXPECT_FALSE(addMorphTargets(*loaded.document, 0, wrong).ok());
+  EXPECT_FALSE(addMorphTargets(*loaded.document, 9, targets).ok());
+  EXPECT_FALSE(addMorphWeightAnimation(*loaded.document, 0, std::vector<double>{1, 1},
+                                       std::vector<float>(4, 0.0f))
+                   .ok());
+  EXPECT_FALSE(addMorphWeightAnimation(*loaded.document, 0, std::vector<double>{0, 1},
+                                       std::vector<float>(3, 0.0f))
+                   .ok());
+  EXPECT_FALSE(addMorphWeightAnimation(*loaded.document, 1, std::vector<double>{0},
+                                       std::vector<float>(1, 0.0f))
+                   .ok());
 }
 
 }  // namespace

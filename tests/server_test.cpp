@@ -135,8 +135,8 @@ class ServerTest : public ::testing::Test {
                   root_ / "misc_data" / "bulge_types");
     // A scene whose shoulder references "Biceps" (code 2).
     SceneDocument arm = makeDemoArmScene();
-    ASSERT_FALSE(assignBulge(arm, "shoulder", BulgeAttributes{2, 1.0, 90.0, false, {}}));
-    ASSERT_FALSE(saveScene(arm, root_ / "wire" / "arm.gltf"));
+    ASSERT_TRUE(assignBulge(arm, "shoulder", BulgeAttributes{2, 1.0, 90.0, false, {}}).ok());
+    ASSERT_TRUE(saveScene(arm, root_ / "wire" / "arm.gltf").ok());
     startServer();
   }
 
@@ -406,8 +406,8 @@ TEST_F(ServerTest, GetsOneDefinitionWithItsReferences) {
 
 TEST_F(ServerTest, ReferencesScenesAndDanglingCodes) {
   SceneDocument other = makeDemoArmScene();
-  ASSERT_FALSE(assignBulge(other, "elbow", BulgeAttributes{4242, 1.0, 90.0, false, {}}));
-  ASSERT_FALSE(saveScene(other, root_ / "wire" / "other.glb"));
+  ASSERT_TRUE(assignBulge(other, "elbow", BulgeAttributes{4242, 1.0, 90.0, false, {}}).ok());
+  ASSERT_TRUE(saveScene(other, root_ / "wire" / "other.glb").ok());
   testing::writeText(root_ / "wire" / "broken.gltf", "{ not json");
   const json refs = get("/api/refs").js();
   ASSERT_EQ(refs["references"].size(), 2u) << refs.dump();

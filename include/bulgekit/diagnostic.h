@@ -4,6 +4,12 @@
 // list of diagnostics; nothing throws across the public API. A diagnostic is a
 // plain value that names where (line, column, byte offset) and what (message),
 // and, for the catalogue, which definition (name and code, where they were read).
+//
+// Results (docs/house-style.md, "Results"): every public function that either
+// works or says why not returns a `Status`; every function that returns a value
+// returns a result struct holding the value and `std::vector<Diagnostic>
+// diagnostics`, with `ok()` true when no diagnostic is an error. The error's
+// text is always in the diagnostics, never in a separate string.
 #pragma once
 
 #include <cstddef>
@@ -26,6 +32,11 @@ struct Diagnostic {
   std::string message;
   std::optional<std::string> bulge;  // the definition's name, when it was read
   std::optional<std::int32_t> code;  // the definition's code, when it was read
+  // The file the diagnostic is about when that is not the text being read (a
+  // project's catalogue, lock or errlog, a scene being saved); empty otherwise.
+  // The initializer lets a brace list that stops before it leave it out without
+  // a -Wmissing-field-initializers warning.
+  std::string file = {};
 
   bool operator==(const Diagnostic&) const = default;
 };
@@ -38,6 +49,19 @@ struct Diagnostic {
 [[nodiscard]] std::string formatDiagnostic(std::string_view file, const Diagnostic& diagnostic);
 
 [[nodiscard]] bool hasErrors(const std::vector<Diagnostic>& diagnostics);
+
+// What a function that either works or says why not returns: ok() when none of
+// the diagnostics is an error (warnings may be there either way).
+struct [[nodiscard]] Status {
+  std::vector<Diagnostic> diagnostics;
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
+  // The first error's message; empty when ok().
+  [[nodiscard]] std::string_view message() const;
+  bool operator==(const Status&) const = default;
+};
+
+// The first error among `diagnostics`, nullptr when there is none.
+[[nodiscard]] const Diagnostic* firstError(const std::vector<Diagnostic>& diagnostics);
 
 // The 1-based column of the byte at `offset` on the line that starts at byte
 // `line_start` (requires line_start <= offset). Never negative, whatever the

@@ -108,7 +108,6 @@ struct ImportResult {
 
 // Writes result.textures beside `output` (atomically each), then the scene
 // with saveScene (.glb or .gltf by extension). The error names the file.
-[[nodiscard]] std::optional<Diagnostic> saveImport(const ImportResult& result,
-                                                   const std::filesystem::path& output);
+Status saveImport(const ImportResult& result, const std::filesystem::path& output);
 
 }  // namespace bulgekit

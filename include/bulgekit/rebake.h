@@ -103,8 +103,7 @@ struct SceneForBake {
 // Writes `provenance` into the document's asset.extras.bulgekit, keeping every
 // other key of asset.extras. An error when asset.extras is there but is not an
 // object (it would be lost).
-[[nodiscard]] std::optional<Diagnostic> stampProvenance(SceneDocument& document,
-                                                        const BakeProvenance& provenance);
+Status stampProvenance(SceneDocument& document, const BakeProvenance& provenance);
 
 // The record of the bake at `output`, read without decoding its meshes (a .glb's
 // JSON chunk, or a .gltf's JSON).

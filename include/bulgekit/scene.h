@@ -182,15 +182,13 @@ struct AnimationInfo {
 // of any skin, the name is ambiguous, the code is outside 0..2147483647, factor
 // or angle not finite, angle negative, or the driver not a joint of a skin
 // that also holds this joint.
-[[nodiscard]] std::optional<Diagnostic> assignBulge(SceneDocument& document,
-                                                    std::string_view joint_name,
-                                                    const BulgeAttributes& attributes);
+Status assignBulge(SceneDocument& document, std::string_view joint_name,
+                   const BulgeAttributes& attributes);
 
 // Removes every bulge_* key written by assignBulge from the joint node's
 // extras (a joint without them is left as it is). Error when no node of that
 // name is a joint of any skin, or the name is ambiguous.
-[[nodiscard]] std::optional<Diagnostic> unassignBulge(SceneDocument& document,
-                                                      std::string_view joint_name);
+Status unassignBulge(SceneDocument& document, std::string_view joint_name);
 
 struct BulgeReference {
   std::string joint;  // joint name (node name or "node<i>")
@@ -216,14 +214,14 @@ struct BulgeReference {
 //    the same file from the target's folder keeps its uri (the file is not
 //    rewritten); every other buffer is embedded as a base64 data URI. Images
 //    keep their uri when it still resolves, else are embedded as data URIs.
-[[nodiscard]] std::optional<Diagnostic> saveScene(const SceneDocument& document,
-                                                  const std::filesystem::path& path);
+Status saveScene(const SceneDocument& document, const std::filesystem::path& path);
 
 // The bytes saveScene would write, without touching the disk: GLB when
 // `binary`, else glTF JSON with every buffer embedded.
 struct SceneBytes {
   std::vector<std::uint8_t> bytes;
-  std::optional<Diagnostic> error;
+  std::vector<Diagnostic> diagnostics;  // the error, when there is one
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 [[nodiscard]] SceneBytes encodeScene(const SceneDocument& document, bool binary);
 
@@ -245,9 +243,9 @@ struct DeformedPrimitive {
 // with the new POSITION/NORMAL, without JOINTS_n/WEIGHTS_n, TANGENT and morph
 // targets) and loses its skin. Other skinned nodes keep their skin (they show
 // the frozen pose). The skinned-primitive list is read again afterwards.
-[[nodiscard]] std::optional<Diagnostic> replaceWithDeformedMeshes(
-    SceneDocument& document, std::span<const DeformedPrimitive> deformed, int animation = -1,
-    double time = 0);
+Status replaceWithDeformedMeshes(SceneDocument& document,
+                                 std::span<const DeformedPrimitive> deformed, int animation = -1,
+                                 double time = 0);
 
 // The same primitives in world space, as a glTF viewer shows a skinned mesh:
 // positions and normals taken from the mesh node's space by the node's global
@@ -268,9 +266,8 @@ struct DeformedPrimitive {
                                     std::span<const DeformedPrimitive> deformed);
 
 // formatObj written atomically to `path`.
-[[nodiscard]] std::optional<Diagnostic> writeObj(const SceneDocument& document,
-                                                 std::span<const DeformedPrimitive> deformed,
-                                                 const std::filesystem::path& path);
+Status writeObj(const SceneDocument& document, std::span<const DeformedPrimitive> deformed,
+                const std::filesystem::path& path);
 
 // One morph target: x y z per vertex of the primitive.
 struct MorphTarget {
@@ -302,7 +299,8 @@ struct MorphTargetsAdded {
   // One per target given: the weight that applies the target's deltas at
   // full strength (1, or with quantize the scale the deltas were divided by).
   std::vector<double> weight_scales;
-  std::optional<Diagnostic> error;
+  std::vector<Diagnostic> diagnostics;  // the error, when there is one
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // Appends `targets` to the glTF mesh primitive behind skinned primitive
@@ -330,7 +328,8 @@ struct MorphTargetsAdded {
 
 struct MorphAnimationAdded {
   int animation = -1;
-  std::optional<Diagnostic> error;
+  std::vector<Diagnostic> diagnostics;  // the error, when there is one
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // Adds a LINEAR "weights" channel for node `mesh_node` (which must have a mesh

@@ -16,6 +16,7 @@ declare -A header_layer=(
   [catalogue.h]=format
   [catalogue_json.h]=format
   [diagnostic.h]=format
+  [status.h]=format
   [editing.h]=format
   [embedded.h]=format
   [format.h]=format

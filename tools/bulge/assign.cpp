@@ -58,9 +58,9 @@ int runAssign(const AssignOptions& options) {
   if (options.angle) attributes.angle = *options.angle;
   if (options.mirror) attributes.mirror = true;
   if (options.driver) attributes.driver = *options.driver;
-  if (std::optional<bulgekit::Diagnostic> error =
-          bulgekit::assignBulge(*document, options.joint, attributes)) {
-    printError(error->message);
+  if (bulgekit::Status error = bulgekit::assignBulge(*document, options.joint, attributes);
+      !error.ok()) {
+    printError(error.message());
     return kExitFaulty;
   }
   if (!saveSceneKeepingBackup(*document, options.scene, *expected, failure_exit)) {

@@ -54,13 +54,12 @@ int runBake(const BakeCommandOptions& options) {
   if (!result.ok()) return kExitFaulty;
   const bulgekit::BakeProvenance provenance =
       bulgekit::makeProvenance(*document, content, catalogue->load.read.catalogue, bake_options);
-  if (std::optional<bulgekit::Diagnostic> error =
-          bulgekit::stampProvenance(*document, provenance)) {
-    printDiagnostics(options.scene, {*error});
+  if (bulgekit::Status error = bulgekit::stampProvenance(*document, provenance); !error.ok()) {
+    printDiagnostics(options.scene, error.diagnostics);
     return kExitFaulty;
   }
-  if (std::optional<bulgekit::Diagnostic> error = bulgekit::saveScene(*document, options.output)) {
-    printError(error->message);
+  if (bulgekit::Status error = bulgekit::saveScene(*document, options.output); !error.ok()) {
+    printError(error.message());
     return kExitUsage;
   }
   std::cout << fmt::format(

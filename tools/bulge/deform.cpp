@@ -91,7 +91,7 @@ int runDeform(const DeformOptions& options) {
     bulgekit::CharacterPose pose =
         bulgekit::deformCharacter(bind.character, *animation, time, pool);
     const std::string output = numberedOutput(options.output, i);
-    std::optional<bulgekit::Diagnostic> error;
+    bulgekit::Status error;
     if (extension == ".obj") {
       if (options.space == "world") {
         const std::vector<bulgekit::DeformedPrimitive> world =
@@ -104,11 +104,11 @@ int runDeform(const DeformOptions& options) {
       // The frozen scene replaces the meshes: each time starts from the scene as read.
       bulgekit::SceneDocument frozen = *document;
       error = bulgekit::replaceWithDeformedMeshes(frozen, pose.primitives, *animation, time);
-      if (!error) error = bulgekit::saveScene(frozen, output);
+      if (error.ok()) error = bulgekit::saveScene(frozen, output);
     }
-    if (error) {
+    if (!error.ok()) {
       progress.finish();
-      printError(error->message);
+      printError(error.message());
       return kExitUsage;
     }
     std::cout << fmt::format(

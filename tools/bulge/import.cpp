@@ -118,8 +118,8 @@ int runImport(const ImportCommandOptions& options) {
     }
     return kExitOk;
   }
-  if (std::optional<bulgekit::Diagnostic> error = bulgekit::saveImport(result, options.output)) {
-    printError(error->message);
+  if (bulgekit::Status error = bulgekit::saveImport(result, options.output); !error.ok()) {
+    printError(error.message());
     return kExitUsage;
   }
   std::size_t vertices = 0;

@@ -21,9 +21,8 @@ int runUnassign(const UnassignOptions& options) {
   std::optional<bulgekit::SceneDocument> document =
       loadSceneFile(options.scene, failure_exit, true);
   if (!document) return failure_exit;
-  if (std::optional<bulgekit::Diagnostic> error =
-          bulgekit::unassignBulge(*document, options.joint)) {
-    printError(error->message);
+  if (bulgekit::Status error = bulgekit::unassignBulge(*document, options.joint); !error.ok()) {
+    printError(error.message());
     return kExitFaulty;
   }
   if (!saveSceneKeepingBackup(*document, options.scene, *expected, failure_exit)) {
