@@ -107,7 +107,8 @@ DemoResult runDemo(const std::filesystem::path& dir) {
   // Pictures: the biceps' shape, and the arm at full bend with and without it.
   const PlotResult plot = plotDefinition(*findDefinition(catalogue, kDemoBicepsCode));
   if (!plot.ok()) {
-    result.diagnostics.push_back(error(plot.error));
+    result.diagnostics.insert(result.diagnostics.end(), plot.diagnostics.begin(),
+                              plot.diagnostics.end());
     return result;
   }
   result.plot = out / "biceps_plot.png";

@@ -13,6 +13,7 @@
 #include "bulgekit/profile.h"
 #include "picture_common.h"
 #include "plot_internal.h"
+#include "status.h"
 
 namespace bulgekit {
 namespace {
@@ -212,22 +213,23 @@ std::vector<double> crossSectionRadii(const Definition& definition, double p,
 
 PlotResult plotDefinition(const Definition& definition, const PlotOptions& options) {
   PlotResult result;
+  const auto fail = [&result](std::string message) {
+    result.diagnostics.push_back(errorDiagnostic(std::move(message)));
+    return result;
+  };
   if (options.width < kMinPlotSize || options.width > kMaxPlotSize ||
       options.height < kMinPlotSize || options.height > kMaxPlotSize) {
-    result.error = "the plot size " + std::to_string(options.width) + "x" +
-                   std::to_string(options.height) + " is outside " + std::to_string(kMinPlotSize) +
-                   ".." + std::to_string(kMaxPlotSize) + " pixels";
-    return result;
+    return fail("the plot size " + std::to_string(options.width) + "x" +
+                std::to_string(options.height) + " is outside " + std::to_string(kMinPlotSize) +
+                ".." + std::to_string(kMaxPlotSize) + " pixels");
   }
   if (definition.sections.empty()) {
-    result.error = "bulge \"" + definition.name + "\" (code " + std::to_string(definition.code) +
-                   ") has no section to plot";
-    return result;
+    return fail("bulge \"" + definition.name + "\" (code " + std::to_string(definition.code) +
+                ") has no section to plot");
   }
   if (!finiteDefinition(definition)) {
-    result.error = "bulge \"" + definition.name + "\" (code " + std::to_string(definition.code) +
-                   ") has a keypoint value that is not finite";
-    return result;
+    return fail("bulge \"" + definition.name + "\" (code " + std::to_string(definition.code) +
+                ") has a keypoint value that is not finite");
   }
   const PlotLayout layout = plotLayout(definition, options);
 
@@ -242,15 +244,13 @@ PlotResult plotDefinition(const Definition& definition, const PlotOptions& optio
   }
   if (const cairo_status_t status = cairo_surface_status(surface.get());
       status != CAIRO_STATUS_SUCCESS) {
-    result.error = cairoError(status);
-    return result;
+    return fail(cairoError(status));
   }
   {
     CairoPtr cr(cairo_create(surface.get()), cairo_destroy);
     drawPlot(cr.get(), definition, layout, options);
     if (const cairo_status_t status = cairo_status(cr.get()); status != CAIRO_STATUS_SUCCESS) {
-      result.error = cairoError(status);
-      return result;
+      return fail(cairoError(status));
     }
   }
   if (options.format == PlotFormat::kSvg) {
@@ -261,14 +261,12 @@ PlotResult plotDefinition(const Definition& definition, const PlotOptions& optio
     if (const cairo_status_t status =
             cairo_surface_write_to_png_stream(surface.get(), appendBytes, &bytes);
         status != CAIRO_STATUS_SUCCESS) {
-      result.error = cairoError(status);
-      return result;
+      return fail(cairoError(status));
     }
   }
   if (const cairo_status_t status = cairo_surface_status(surface.get());
       status != CAIRO_STATUS_SUCCESS) {
-    result.error = cairoError(status);
-    return result;
+    return fail(cairoError(status));
   }
   result.bytes = std::move(bytes);
   return result;

@@ -21,6 +21,12 @@ namespace {
 using Decoded = testing::DecodedPng;
 using testing::decodePng;
 
+// The plot's error, empty when there is none.
+std::string errorOf(const PlotResult& plot) {
+  const Diagnostic* error = firstError(plot.diagnostics);
+  return error ? error->message : std::string();
+}
+
 Definition defaultDefinition(std::string_view name) {
   const ReadResult read = readCatalogue(defaultCatalogueText());
   const Definition* definition = findDefinition(read.catalogue, name);
@@ -48,7 +54,7 @@ TEST(Plot, GenericHasInkAlongItsProfileInEverySection) {
   const Definition generic = defaultDefinition("Generic");
   ASSERT_EQ(generic.code, 5);
   const PlotResult plot = plotDefinition(generic);
-  ASSERT_TRUE(plot.ok()) << plot.error;
+  ASSERT_TRUE(plot.ok()) << errorOf(plot);
   const Decoded image = decodePng(plot.bytes);
   ASSERT_EQ(image.width, 1200);
   ASSERT_EQ(image.height, 800);
@@ -95,7 +101,7 @@ void expectNoInk(const Decoded& image, double x0, double y0, double x1, double y
 TEST(Plot, GenericHasNoInkFarFromItsCurves) {
   const Definition generic = defaultDefinition("Generic");
   const PlotResult plot = plotDefinition(generic);
-  ASSERT_TRUE(plot.ok()) << plot.error;
+  ASSERT_TRUE(plot.ok()) << errorOf(plot);
   const Decoded image = decodePng(plot.bytes);
   const PlotLayout layout = plotLayout(generic);
   ASSERT_EQ(layout.sections.size(), 2u);
@@ -126,7 +132,7 @@ TEST(Plot, CrossSectionRingsFollowTheBlendedDefinition) {
   const Definition biceps = defaultDefinition("Biceps");
   ASSERT_EQ(biceps.sections.size(), 4u);
   const PlotResult plot = plotDefinition(biceps);
-  ASSERT_TRUE(plot.ok()) << plot.error;
+  ASSERT_TRUE(plot.ok()) << errorOf(plot);
   const Decoded image = decodePng(plot.bytes);
   const PlotLayout layout = plotLayout(biceps);
   const PlotPanel& cross = layout.cross_section;
@@ -168,7 +174,7 @@ TEST(Plot, WritesSvgAndHonoursTheSize) {
   options.width = 900;
   options.height = 600;
   const PlotResult svg = plotDefinition(generic, options);
-  ASSERT_TRUE(svg.ok()) << svg.error;
+  ASSERT_TRUE(svg.ok()) << errorOf(svg);
   const std::string text(svg.bytes.begin(), svg.bytes.end());
   EXPECT_NE(text.find("<svg"), std::string::npos);
   EXPECT_NE(text.find("width=\"900"), std::string::npos);
@@ -187,15 +193,15 @@ TEST(Plot, RefusesWhatItCannotDraw) {
   const PlotResult small = plotDefinition(generic, tiny);
   EXPECT_FALSE(small.ok());
   EXPECT_TRUE(small.bytes.empty());
-  EXPECT_NE(small.error.find("outside"), std::string::npos);
+  EXPECT_NE(errorOf(small).find("outside"), std::string::npos);
 
   Definition empty;
   empty.name = "Nothing";
   empty.code = 77;
   const PlotResult none = plotDefinition(empty);
   EXPECT_FALSE(none.ok());
-  EXPECT_NE(none.error.find("Nothing"), std::string::npos);
-  EXPECT_NE(none.error.find("no section"), std::string::npos);
+  EXPECT_NE(errorOf(none).find("Nothing"), std::string::npos);
+  EXPECT_NE(errorOf(none).find("no section"), std::string::npos);
 
   Definition broken = generic;
   broken.sections[0].keypoints[1].y = std::nan("");
@@ -207,7 +213,7 @@ TEST(Plot, EveryDefaultDefinitionPlots) {
   ASSERT_FALSE(read.catalogue.definitions.empty());
   for (const Definition& definition : read.catalogue.definitions) {
     const PlotResult plot = plotDefinition(definition);
-    EXPECT_TRUE(plot.ok()) << definition.name << ": " << plot.error;
+    EXPECT_TRUE(plot.ok()) << definition.name << ": " << errorOf(plot);
     EXPECT_EQ(decodePng(plot.bytes).width, 1200) << definition.name;
   }
 }

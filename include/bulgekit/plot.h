@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "bulgekit/catalogue.h"
+#include "bulgekit/diagnostic.h"
 
 namespace bulgekit {
 
@@ -93,9 +94,9 @@ struct PlotLayout {
 inline constexpr std::array<double, 3> kCrossSectionP = {0.25, 0.5, 0.75};
 
 struct PlotResult {
-  std::vector<std::uint8_t> bytes;  // the PNG or SVG file; empty on failure
-  std::string error;                // why it failed; empty on success
-  [[nodiscard]] bool ok() const { return error.empty(); }
+  std::vector<std::uint8_t> bytes;      // the PNG or SVG file; empty on failure
+  std::vector<Diagnostic> diagnostics;  // why it failed, when it did
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // Draws `definition` (titled with its name and code) as a PNG or an SVG

@@ -65,7 +65,7 @@ int runPlot(const PlotCommandOptions& options) {
   plot_options.format = *format;
   const bulgekit::PlotResult plot = bulgekit::plotDefinition(*definition, plot_options);
   if (!plot.ok()) {
-    printError(plot.error);
+    printError(bulgekit::firstError(plot.diagnostics)->message);
     return kExitFaulty;
   }
   const std::string error = bulgekit::writeFileAtomically(
