@@ -11,6 +11,7 @@
 #include "linear_algebra.h"
 #include "picture_common.h"
 #include "render_internal.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -73,7 +74,7 @@ PngResult writePng(cairo_surface_t* surface) {
           cairo_surface_write_to_png_stream(surface, picture::appendBytes, &result.bytes);
       status != CAIRO_STATUS_SUCCESS) {
     result.bytes.clear();
-    result.error = picture::cairoError(status);
+    result.diagnostics.push_back(errorDiagnostic(picture::cairoError(status)));
   }
   return result;
 }
@@ -187,18 +188,19 @@ std::array<std::uint8_t, 4> Image::pixel(int x, int y) const {
 PngResult encodePng(const Image& image) {
   if (image.width < 1 || image.height < 1 ||
       image.rgba.size() != static_cast<std::size_t>(image.width) * image.height * 4) {
-    return {{}, "cannot encode an empty or malformed image"};
+    return {{}, {errorDiagnostic("cannot encode an empty or malformed image")}};
   }
   SurfacePtr surface = surfaceFromImage(image);
   if (const cairo_status_t status = cairo_surface_status(surface.get());
       status != CAIRO_STATUS_SUCCESS) {
-    return {{}, picture::cairoError(status)};
+    return {{}, {errorDiagnostic(picture::cairoError(status))}};
   }
   return writePng(surface.get());
 }
 
 PngResult renderPicture(const MeshView& mesh, const PictureOptions& options) {
-  if (std::string fault = checkSize(options.size); !fault.empty()) return {{}, fault};
+  if (std::string fault = checkSize(options.size); !fault.empty())
+    return {{}, {errorDiagnostic(fault)}};
   const double size = options.size;
   const bool has_heading = !options.title.empty() || !options.subtitle.empty();
   // Room at the top for the heading, so the mesh never runs under the text.
@@ -209,12 +211,12 @@ PngResult renderPicture(const MeshView& mesh, const PictureOptions& options) {
   RenderOptions render_options;
   render_options.samples = options.samples;
   RenderResult render = renderMesh(mesh, camera, render_options);
-  if (!render.ok()) return {{}, render.error};
+  if (!render.ok()) return {{}, std::move(render.diagnostics)};
 
   SurfacePtr surface(cairo_image_surface_create(CAIRO_FORMAT_ARGB32, options.size, options.size),
                      cairo_surface_destroy);
   if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) {
-    return {{}, picture::cairoError(cairo_surface_status(surface.get()))};
+    return {{}, {errorDiagnostic(picture::cairoError(cairo_surface_status(surface.get())))}};
   }
   SurfacePtr layer = surfaceFromImage(render.image);
   {
@@ -225,7 +227,7 @@ PngResult renderPicture(const MeshView& mesh, const PictureOptions& options) {
     drawHeading(cr.get(), options.title, options.subtitle, 0.03 * size, 0.045 * size, 0.032 * size,
                 0.94 * size);
     if (cairo_status(cr.get()) != CAIRO_STATUS_SUCCESS) {
-      return {{}, picture::cairoError(cairo_status(cr.get()))};
+      return {{}, {errorDiagnostic(picture::cairoError(cairo_status(cr.get())))}};
     }
   }
   return writePng(surface.get());

@@ -12,6 +12,7 @@
 
 #include "picture_common.h"
 #include "render_internal.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -34,15 +35,16 @@ std::vector<float> displacementMagnitudes(std::span<const float> a, std::span<co
 
 PngResult renderCompare(const MeshView& rest, const MeshView& skinned, const MeshView& bulged,
                         const CompareOptions& options) {
-  if (std::string fault = checkSize(options.size); !fault.empty()) return {{}, fault};
+  if (std::string fault = checkSize(options.size); !fault.empty())
+    return {{}, {errorDiagnostic(fault)}};
   if (skinned.positions.size() != bulged.positions.size()) {
     return {{},
-            "the skinned and the bulged meshes have different vertex counts (" +
-                std::to_string(skinned.positions.size() / 3) + " and " +
-                std::to_string(bulged.positions.size() / 3) + ")"};
+            {errorDiagnostic("the skinned and the bulged meshes have different vertex counts (" +
+                             std::to_string(skinned.positions.size() / 3) + " and " +
+                             std::to_string(bulged.positions.size() / 3) + ")")}};
   }
   if (!(options.unit_scale > 0) || !std::isfinite(options.unit_scale)) {
-    return {{}, "the legend's unit scale must be a positive number"};
+    return {{}, {errorDiagnostic("the legend's unit scale must be a positive number")}};
   }
   const std::vector<float> displacement =
       displacementMagnitudes(skinned.positions, bulged.positions);
@@ -84,7 +86,7 @@ PngResult renderCompare(const MeshView& rest, const MeshView& skinned, const Mes
   SurfacePtr surface(cairo_image_surface_create(CAIRO_FORMAT_ARGB32, width, height),
                      cairo_surface_destroy);
   if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) {
-    return {{}, picture::cairoError(cairo_surface_status(surface.get()))};
+    return {{}, {errorDiagnostic(picture::cairoError(cairo_surface_status(surface.get())))}};
   }
   CairoPtr cr(cairo_create(surface.get()), cairo_destroy);
   paintBackdrop(cr.get(), width, height);
@@ -92,7 +94,7 @@ PngResult renderCompare(const MeshView& rest, const MeshView& skinned, const Mes
   for (int panel = 0; panel < 3; ++panel) {
     render_options.tint_full = panel == 2 ? largest : 0;
     RenderResult render = renderMesh(all[panel], camera, render_options);
-    if (!render.ok()) return {{}, render.error};
+    if (!render.ok()) return {{}, std::move(render.diagnostics)};
     SurfacePtr layer = surfaceFromImage(render.image);
     cairo_set_source_surface(cr.get(), layer.get(), panel * size, heading + band);
     cairo_paint(cr.get());
@@ -156,7 +158,8 @@ PngResult renderCompare(const MeshView& rest, const MeshView& skinned, const Mes
     cairo_set_source_rgb(c, 0.36, 0.38, 0.43);
     drawText(c, "none at this pose", bar_x, bar_y + bar_height * 0.5, 0, false);
   }
-  if (cairo_status(c) != CAIRO_STATUS_SUCCESS) return {{}, picture::cairoError(cairo_status(c))};
+  if (cairo_status(c) != CAIRO_STATUS_SUCCESS)
+    return {{}, {errorDiagnostic(picture::cairoError(cairo_status(c)))}};
   cr.reset();
   return writePng(surface.get());
 }

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "linear_algebra.h"
+#include "status.h"
 
 namespace bulgekit {
 namespace {
@@ -356,22 +357,23 @@ Image resolve(const Frame& frame) {
 
 RenderResult renderMesh(const MeshView& mesh, const Camera& camera, const RenderOptions& options) {
   RenderResult result;
+  const auto fail = [&result](std::string message) {
+    result.diagnostics.push_back(errorDiagnostic(std::move(message)));
+    return result;
+  };
   if (camera.width < 1 || camera.height < 1 || camera.width > kMaxRenderSize ||
       camera.height > kMaxRenderSize) {
-    result.error = "the picture size " + std::to_string(camera.width) + "x" +
-                   std::to_string(camera.height) + " is outside 1.." +
-                   std::to_string(kMaxRenderSize) + " pixels";
-    return result;
+    return fail("the picture size " + std::to_string(camera.width) + "x" +
+                std::to_string(camera.height) + " is outside 1.." + std::to_string(kMaxRenderSize) +
+                " pixels");
   }
   std::optional<std::vector<SampleOffset>> pattern = samplePattern(options.samples);
   if (!pattern) {
-    result.error = "cannot render with " + std::to_string(options.samples) +
-                   " samples per pixel (1, 4, 8 or 16)";
-    return result;
+    return fail("cannot render with " + std::to_string(options.samples) +
+                " samples per pixel (1, 4, 8 or 16)");
   }
   if (std::string fault = checkMesh(mesh); !fault.empty()) {
-    result.error = "cannot render the mesh: " + fault;
-    return result;
+    return fail("cannot render the mesh: " + fault);
   }
   Frame frame;
   frame.width = camera.width;

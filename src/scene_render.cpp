@@ -180,7 +180,10 @@ SceneRenderResult renderScene(const SceneDocument& document, const Catalogue& ca
     png = renderPicture(bulged_mesh.view(), picture);
   }
   if (!png.ok()) {
-    result.diagnostics.push_back(error(scene + ": " + png.error));
+    for (Diagnostic& failure : png.diagnostics) {
+      failure.message = scene + ": " + failure.message;
+      result.diagnostics.push_back(std::move(failure));
+    }
     return result;
   }
   result.png = std::move(png.bytes);

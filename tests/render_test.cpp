@@ -25,9 +25,16 @@ namespace {
 using Decoded = testing::DecodedPng;
 using testing::decodePng;
 
+// The result's error, empty when there is none.
+template <typename Result>
+std::string errorOf(const Result& result) {
+  const Diagnostic* error = firstError(result.diagnostics);
+  return error ? error->message : std::string();
+}
+
 Decoded decodeRender(const Image& image) {
   const PngResult png = encodePng(image);
-  EXPECT_TRUE(png.ok()) << png.error;
+  EXPECT_TRUE(png.ok()) << errorOf(png);
   return decodePng(png.bytes);
 }
 
@@ -94,7 +101,7 @@ TEST(Render, CylinderSilhouetteMatchesTheAnalyticWidthAtTheBulge) {
   const MeshView meshes[] = {tube.view()};
   const Camera camera = fitCamera(View::kFront, meshes, 512, 512);
   const RenderResult render = renderMesh(tube.view(), camera);
-  ASSERT_TRUE(render.ok()) << render.error;
+  ASSERT_TRUE(render.ok()) << errorOf(render);
   const Decoded image = decodeRender(render.image);
   ASSERT_EQ(image.width, 512);
 
@@ -169,7 +176,7 @@ TEST(Render, IsDepthCorrectAndLitOnBothSides) {
   RenderOptions options;
   options.tint_full = 1;
   const RenderResult render = renderMesh(mesh, camera, options);
-  ASSERT_TRUE(render.ok()) << render.error;
+  ASSERT_TRUE(render.ok()) << errorOf(render);
   const auto centre = render.image.pixel(50, 50);
   const auto edge = render.image.pixel(10, 50);
   EXPECT_EQ(centre[3], 255);
@@ -226,13 +233,13 @@ TEST(Render, RefusesMalformedInput) {
   const Camera camera = fitCamera(View::kFront, meshes, 32, 32);
   RenderOptions three;
   three.samples = 3;
-  EXPECT_NE(renderMesh(tube.view(), camera, three).error.find("samples"), std::string::npos);
+  EXPECT_NE(errorOf(renderMesh(tube.view(), camera, three)).find("samples"), std::string::npos);
 
   std::vector<std::uint32_t> bad = tube.indices;
   bad[4] = 100000;
   const RenderResult out_of_range = renderMesh({tube.positions, {}, bad, {}}, camera);
   EXPECT_FALSE(out_of_range.ok());
-  EXPECT_NE(out_of_range.error.find("out of range"), std::string::npos);
+  EXPECT_NE(errorOf(out_of_range).find("out of range"), std::string::npos);
   EXPECT_TRUE(out_of_range.image.rgba.empty());
 
   std::vector<float> nan_positions = tube.positions;
@@ -260,7 +267,7 @@ TEST(Render, CompareHasThreePanelsAndTintsOnlyTheBulgedOne) {
   options.unit = "units";
   options.unit_scale = 1;
   const PngResult png = renderCompare(rest.view(), rest.view(), bulged.view(), options);
-  ASSERT_TRUE(png.ok()) << png.error;
+  ASSERT_TRUE(png.ok()) << errorOf(png);
   const Decoded image = decodePng(png.bytes);
   EXPECT_EQ(image.width, 3 * 240);
   EXPECT_GT(image.height, 240);

@@ -21,6 +21,8 @@
 #include <string_view>
 #include <vector>
 
+#include "bulgekit/diagnostic.h"
+
 namespace bulgekit {
 
 // Where the camera looks from. Scenes are Y-up, the character facing +Z (glTF).
@@ -97,9 +99,9 @@ struct RenderOptions {
 inline constexpr int kMaxRenderSize = 8192;
 
 struct RenderResult {
-  Image image;        // empty on failure
-  std::string error;  // why it failed; empty on success
-  [[nodiscard]] bool ok() const { return error.empty(); }
+  Image image;                          // empty on failure
+  std::vector<Diagnostic> diagnostics;  // why it failed, when it did
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // Renders `mesh` as `camera` sees it. The background is transparent: each
@@ -117,9 +119,9 @@ struct RenderResult {
 [[nodiscard]] std::array<float, 3> tintColour(const std::array<float, 3>& base, float fraction);
 
 struct PngResult {
-  std::vector<std::uint8_t> bytes;  // the PNG file; empty on failure
-  std::string error;
-  [[nodiscard]] bool ok() const { return error.empty(); }
+  std::vector<std::uint8_t> bytes;      // the PNG file; empty on failure
+  std::vector<Diagnostic> diagnostics;  // why it failed, when it did
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // The PNG file of `image` (RGBA, 8 bits per channel), encoded with cairo in memory.
