@@ -12,6 +12,7 @@
 #include "bulgekit/journal.h"
 #include "bulgekit/scene.h"
 #include "posix_file.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -55,9 +56,9 @@ MergeResult mergeDefinitions(const Catalogue& target, const std::vector<const De
       if (holder || skipped) {
         const std::optional<std::int32_t> code = nextFreeCode(result.catalogue, incoming_codes);
         if (!code) {
-          result.error =
+          result.diagnostics.push_back(errorDiagnostic(
               fmt::format("cannot give \"{}\" (code {}) a new code: every code is in use",
-                          definition->name, definition->code);
+                          definition->name, definition->code)));
           return result;
         }
         entry.action = MergeAction::kRecoded;
@@ -72,8 +73,9 @@ MergeResult mergeDefinitions(const Catalogue& target, const std::vector<const De
       EditReport report =
           insertDefinition(result.catalogue, result.catalogue.definitions.size(), std::move(added));
       if (!report.ok()) {
-        result.error = fmt::format("cannot merge \"{}\" (code {}): {}", definition->name,
-                                   definition->code, *report.error);
+        result.diagnostics.push_back(
+            errorDiagnostic(fmt::format("cannot merge \"{}\" (code {}): {}", definition->name,
+                                        definition->code, *report.error)));
         return result;
       }
     }
@@ -239,7 +241,8 @@ MergeResult copyDefinitions(const Catalogue& target, const Catalogue& source,
     if (!definition) {
       MergeResult result;
       result.catalogue = target;
-      result.error = fmt::format("no bulge with code {} in the source catalogue", code);
+      result.diagnostics.push_back(
+          errorDiagnostic(fmt::format("no bulge with code {} in the source catalogue", code)));
       return result;
     }
     chosen.push_back(definition);

@@ -183,11 +183,11 @@ TEST(EditBytes, MergeAndCopyAppendOnlyWhatTheyBring) {
       "bulge: \"E\" code: 13\r\nangle: 0\r\n0.000000 0.000000 0.000000\r\n"
       "1.000000 1.000000 0.500000";
   const MergeResult merged = mergeCatalogues(handMade(), incoming);
-  ASSERT_TRUE(merged.ok()) << *merged.error;
+  ASSERT_TRUE(merged.ok()) << firstError(merged.diagnostics)->message;
   expectSaved(merged.catalogue, file() + kEnd + e13 + kEnd);
   const std::int32_t codes[] = {2};
   const MergeResult copied = copyDefinitions(handMade(), incoming, codes);
-  ASSERT_TRUE(copied.ok()) << *copied.error;
+  ASSERT_TRUE(copied.ok()) << firstError(copied.diagnostics)->message;
   expectSaved(copied.catalogue, file() + kEnd + e13 + kEnd);
 }
 

@@ -21,6 +21,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The merge's error, empty when there is none.
+std::string errorOf(const MergeResult& merged) {
+  const Diagnostic* error = firstError(merged.diagnostics);
+  return error ? error->message : std::string();
+}
+
 Definition shaped(std::string name, std::int32_t code, double height) {
   return Definition{
       std::move(name), code, {Section{0, {{0, 0, 0}, {0.5, 0.5, height}, {1, 1, 0}}}}};
@@ -41,7 +47,7 @@ TEST(MergeCatalogues, AddsKeepsAndRecodes) {
       shaped("Forearm", 9, 0.1),   // the same shape under another code: matched
   });
   const MergeResult merged = mergeCatalogues(target, incoming);
-  ASSERT_TRUE(merged.ok()) << *merged.error;
+  ASSERT_TRUE(merged.ok()) << errorOf(merged);
   ASSERT_EQ(merged.entries.size(), 4u);
   EXPECT_EQ(merged.entries[0].action, MergeAction::kKept);
   EXPECT_EQ(merged.entries[1].action, MergeAction::kRecoded);
@@ -91,7 +97,7 @@ TEST(MergeCopyDefinitions, OnlyTheChosenCodes) {
       catalogueOf({shaped("One", 1, 0.1), shaped("Five", 5, 0.2), shaped("Nine", 9, 0.3)});
   const std::vector<std::int32_t> codes{5, 1, 5};
   const MergeResult copied = copyDefinitions(target, source, codes);
-  ASSERT_TRUE(copied.ok()) << *copied.error;
+  ASSERT_TRUE(copied.ok()) << errorOf(copied);
   ASSERT_EQ(copied.entries.size(), 2u);
   EXPECT_EQ(copied.entries[0].name, "Five");
   EXPECT_EQ(copied.entries[0].code, 10);
@@ -102,7 +108,7 @@ TEST(MergeCopyDefinitions, OnlyTheChosenCodes) {
   const std::vector<std::int32_t> missing{1, 4};
   const MergeResult refused = copyDefinitions(target, source, missing);
   ASSERT_FALSE(refused.ok());
-  EXPECT_EQ(*refused.error, "no bulge with code 4 in the source catalogue");
+  EXPECT_EQ(errorOf(refused), "no bulge with code 4 in the source catalogue");
   EXPECT_EQ(refused.catalogue, target);
 }
 

@@ -51,11 +51,12 @@ struct MergeEntry {
 };
 
 struct MergeResult {
-  std::optional<std::string> error;  // nothing merged (e.g. a chosen code is missing)
-  Catalogue catalogue;               // the target with the incoming definitions appended
-  std::vector<MergeEntry> entries;   // one per incoming definition considered, in its order
-  std::vector<CodeRemap> remap;      // every incoming code that changed, by incoming order
-  [[nodiscard]] bool ok() const { return !error; }
+  // The error when nothing was merged (e.g. a chosen code is missing).
+  std::vector<Diagnostic> diagnostics;
+  Catalogue catalogue;              // the target with the incoming definitions appended
+  std::vector<MergeEntry> entries;  // one per incoming definition considered, in its order
+  std::vector<CodeRemap> remap;     // every incoming code that changed, by incoming order
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
   // True when the merged catalogue differs from the target.
   [[nodiscard]] bool changed() const;
 };

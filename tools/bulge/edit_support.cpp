@@ -447,7 +447,8 @@ int runMerge(const EditTarget& target, const MergeSpec& spec) {
     if (!now) return kExitUsage;
     out.merged = mergeInto(now->catalogue, spec);
     if (!out.merged.ok()) {
-      printError(fmt::format("refused: {}; nothing was changed", *out.merged.error));
+      printError(fmt::format("refused: {}; nothing was changed",
+                             bulgekit::firstError(out.merged.diagnostics)->message));
       return kExitFaulty;
     }
     plan(out.merged);
@@ -465,7 +466,8 @@ int runMerge(const EditTarget& target, const MergeSpec& spec) {
     // transaction, so that a kill or a full disk leaves all or none of them.
     auto edit = [&](bulgekit::Catalogue& catalogue) {
       out.merged = mergeInto(catalogue, spec);
-      if (!out.merged.ok()) return bulgekit::EditOutcome::refuse(*out.merged.error);
+      if (!out.merged.ok())
+        return bulgekit::EditOutcome::refuse(bulgekit::firstError(out.merged.diagnostics)->message);
       if (!out.merged.changed()) return bulgekit::EditOutcome::keep();
       catalogue = out.merged.catalogue;
       return bulgekit::EditOutcome::save();
@@ -513,7 +515,9 @@ int runMerge(const EditTarget& target, const MergeSpec& spec) {
   bulgekit::EditResult result =
       bulgekit::editCatalogue(target.file, [&](bulgekit::Catalogue& catalogue) {
         out.merged = mergeInto(catalogue, spec);
-        if (!out.merged.ok()) return bulgekit::EditOutcome::refuse(*out.merged.error);
+        if (!out.merged.ok())
+          return bulgekit::EditOutcome::refuse(
+              bulgekit::firstError(out.merged.diagnostics)->message);
         if (!out.merged.changed()) return bulgekit::EditOutcome::keep();
         catalogue = out.merged.catalogue;
         return bulgekit::EditOutcome::save();
