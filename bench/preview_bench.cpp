@@ -30,7 +30,7 @@ void BM_PreviewKeypointMoved(benchmark::State& state) {
   meshes.push_back(testing::previewCylinder());
   PreviewEngine engine(std::move(meshes), 2);
   Definition d{"Cyl", 9, {Section{0, {{0, 0, 0}, {0.5, 0.5, 0.2}, {1, 1, 0}}}}};
-  if (!engine.compute(d, 90).error.empty()) {
+  if (!engine.compute(d, 90).ok()) {
     state.SkipWithError("the preview could not be computed");
     return;
   }
@@ -41,7 +41,7 @@ void BM_PreviewKeypointMoved(benchmark::State& state) {
     high = !high;
     d.sections[0].keypoints[1].y = high ? 0.25 : 0.2;
     PreviewEngine::Frame frame = engine.compute(d, 90);
-    if (!frame.error.empty() || !frame.rebound) {
+    if (!frame.ok() || !frame.rebound) {
       state.SkipWithError("the keypoint's move did not rebind");
       return;
     }

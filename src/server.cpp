@@ -29,6 +29,7 @@
 
 #include "server_api.h"
 #include "server_gate.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -70,14 +71,14 @@ BulgeServer::~BulgeServer() {
   stop();
 }
 
-std::optional<std::string> BulgeServer::start() {
+Status BulgeServer::start() {
   State& s = *state_;
-  if (s.started.exchange(true)) return "the server was already started";
+  if (s.started.exchange(true)) return errorStatus("the server was already started");
   std::error_code ec;
   const fs::path root = fs::absolute(s.options.project_root, ec).lexically_normal();
   if (ec || !fs::is_directory(root / kMiscDataFolder, ec)) {
-    return fmt::format("'{}' is not a project: it has no {}/ folder (run bulge init)",
-                       s.options.project_root.string(), kMiscDataFolder);
+    return errorStatus(fmt::format("'{}' is not a project: it has no {}/ folder (run bulge init)",
+                                   s.options.project_root.string(), kMiscDataFolder));
   }
   server::CatalogueStore& store = s.api.catalogue;
   store.project = Project{root};
@@ -89,11 +90,11 @@ std::optional<std::string> BulgeServer::start() {
     try {
       store.current();
     } catch (const server::HttpError& e) {
-      return e.message;
+      return errorStatus(e.message);
     }
   }
   if (s.options.port < 0 || s.options.port > 65535)
-    return fmt::format("bad port {}", s.options.port);
+    return errorStatus(fmt::format("bad port {}", s.options.port));
   s.api.previews.threads = s.options.preview_threads;
   s.door = server::Door{s.options.host, s.token, &s.port};
   server::addRoutes(s.http, s.api, s.door);
@@ -105,8 +106,9 @@ std::optional<std::string> BulgeServer::start() {
     bound = s.options.port;
   }
   if (bound <= 0) {
-    return fmt::format("cannot listen on {}:{}{}", s.options.host, s.options.port,
-                       errno ? std::string(": ") + std::strerror(errno) : std::string());
+    return errorStatus(
+        fmt::format("cannot listen on {}:{}{}", s.options.host, s.options.port,
+                    errno ? std::string(": ") + std::strerror(errno) : std::string()));
   }
   s.port = bound;
   s.thread = std::thread([&s] {
@@ -119,7 +121,7 @@ std::optional<std::string> BulgeServer::start() {
   for (int i = 0; i < 5000 && !s.http.serving(); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
-  return std::nullopt;
+  return {};
 }
 
 void BulgeServer::stop() {
@@ -167,8 +169,8 @@ int runServer(const ServerOptions& options,
   int exit_code = 0;
   {
     BulgeServer server(options);
-    if (std::optional<std::string> error = server.start()) {
-      if (on_error) on_error(*error);
+    if (Status error = server.start(); !error.ok()) {
+      if (on_error) on_error(std::string(error.message()));
       exit_code = 2;
     } else {
       if (on_listening) on_listening(server.url());

@@ -17,6 +17,7 @@
 #include "bulgekit/scene.h"
 #include "bulgekit/server.h"
 #include "linear_algebra.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -177,7 +178,7 @@ std::vector<std::string> PreviewEngine::meshNames() const {
 PreviewEngine::Frame PreviewEngine::compute(const Definition& definition, double bend_degrees) {
   Frame frame;
   if (!std::isfinite(bend_degrees)) {
-    frame.error = "the bend must be a finite number of degrees";
+    frame.diagnostics.push_back(errorDiagnostic("the bend must be a finite number of degrees"));
     return frame;
   }
   Definition shape = definition;
@@ -196,8 +197,9 @@ PreviewEngine::Frame PreviewEngine::compute(const Definition& definition, double
     std::span<float> out(frame.positions.data() + offset, floats);
     offset += floats;
     if (!slot.bound.valid()) {
-      frame.error = fmt::format("{}: {}", slot.source.name,
-                                slot.bind_error.empty() ? "cannot be bound" : slot.bind_error);
+      frame.diagnostics.push_back(errorDiagnostic(
+          fmt::format("{}: {}", slot.source.name,
+                      slot.bind_error.empty() ? "cannot be bound" : slot.bind_error)));
       frame.positions.clear();
       return frame;
     }
@@ -205,13 +207,15 @@ PreviewEngine::Frame PreviewEngine::compute(const Definition& definition, double
     std::vector<float> amounts(slot.bound.fields.size());
     if (!computeAmounts(slot.bound, pose, amounts) ||
         !deformFrame(slot.bound, pose, amounts, out, {}, impl_->pool)) {
-      frame.error = fmt::format("{}: the deformer refused the frame", slot.source.name);
+      frame.diagnostics.push_back(
+          errorDiagnostic(fmt::format("{}: the deformer refused the frame", slot.source.name)));
       frame.positions.clear();
       return frame;
     }
     // What `bulge deform` refuses to write, the page must not draw as a null.
     if (!allFinite(out)) {
-      frame.error = fmt::format("{}: {}", slot.source.name, kNonFiniteResultMessage);
+      frame.diagnostics.push_back(
+          errorDiagnostic(fmt::format("{}: {}", slot.source.name, kNonFiniteResultMessage)));
       frame.positions.clear();
       frame.amounts.clear();
       return frame;

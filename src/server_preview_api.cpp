@@ -170,7 +170,7 @@ void preview(Api& api, const httplib::Request& req, httplib::Response& res) {
   std::lock_guard lock(api.previews.mutex);
   PreviewCache::Entry& entry = api.previews.entryFor(store, code, scene, false);
   PreviewEngine::Frame frame = entry.engine->compute(definition, bend);
-  if (!frame.error.empty()) throw HttpError{422, frame.error};
+  if (!frame.ok()) throw HttpError{422, firstError(frame.diagnostics)->message};
   res.set_header("Server-Timing",
                  fmt::format("bind;dur={:.3f}, frame;dur={:.3f}", frame.bind_ms, frame.frame_ms));
   res.set_header("X-Vertex-Count", std::to_string(frame.positions.size() / 3));

@@ -145,8 +145,8 @@ class ServerTest : public ::testing::Test {
     options.project_root = root_;
     options.token = kToken;
     server_ = std::make_unique<BulgeServer>(options);
-    const std::optional<std::string> error = server_->start();
-    ASSERT_FALSE(error) << *error;
+    const Status error = server_->start();
+    ASSERT_TRUE(error.ok()) << error.message();
     port_ = server_->port();
     ASSERT_GT(port_, 0);
   }
@@ -228,7 +228,7 @@ TEST(ServerStart, UrlCarriesAGeneratedTokenAndAFreePort) {
   const fs::path root = testing::makeScratchDir("server_start");
   fs::create_directories(root / "misc_data");
   BulgeServer server(ServerOptions{root, "127.0.0.1", 0, {}, 1});
-  ASSERT_FALSE(server.start());
+  ASSERT_TRUE(server.start().ok());
   EXPECT_GT(server.port(), 0);
   EXPECT_EQ(server.token().size(), 32u);
   EXPECT_EQ(server.token().find_first_not_of("0123456789abcdef"), std::string::npos);
@@ -236,7 +236,7 @@ TEST(ServerStart, UrlCarriesAGeneratedTokenAndAFreePort) {
             "http://127.0.0.1:" + std::to_string(server.port()) + "/?token=" + server.token());
   // The missing catalogue was installed from the default.
   EXPECT_TRUE(fs::exists(root / "misc_data" / "bulge_types"));
-  EXPECT_TRUE(server.start().has_value()) << "a second start must be refused";
+  EXPECT_FALSE(server.start().ok()) << "a second start must be refused";
   server.stop();
   server.stop();
   EXPECT_NE(makeSessionToken(), makeSessionToken());
@@ -245,9 +245,9 @@ TEST(ServerStart, UrlCarriesAGeneratedTokenAndAFreePort) {
 TEST(ServerStart, RefusesAFolderThatIsNotAProject) {
   const fs::path root = testing::makeScratchDir("server_not_project");
   BulgeServer server(ServerOptions{root, "127.0.0.1", 0, {}, 1});
-  const std::optional<std::string> error = server.start();
-  ASSERT_TRUE(error);
-  EXPECT_NE(error->find("misc_data"), std::string::npos) << *error;
+  const Status error = server.start();
+  ASSERT_FALSE(error.ok());
+  EXPECT_NE(error.message().find("misc_data"), std::string::npos) << error.message();
 }
 
 TEST_F(ServerTest, ServesTheEmbeddedPageWithoutAToken) {
@@ -1072,7 +1072,7 @@ TEST(PreviewEngine, RebindsOnlyWhenTheDefinitionChanges) {
   ASSERT_EQ(engine.vertexCount(), std::size_t(testing::kCylinderAround * testing::kCylinderAlong));
   Definition d{"Cyl", 9, {Section{0, {{0, 0, 0}, {0.5, 0.5, 0.2}, {1, 1, 0}}}}};
   const PreviewEngine::Frame first = engine.compute(d, 90);
-  ASSERT_TRUE(first.error.empty()) << first.error;
+  ASSERT_TRUE(first.ok()) << first.diagnostics.at(0).message;
   ASSERT_EQ(first.positions.size(), engine.vertexCount() * 3);
   EXPECT_TRUE(first.rebound) << "the first call binds";
   const PreviewEngine::Frame bend_only = engine.compute(d, 45);
@@ -1080,7 +1080,7 @@ TEST(PreviewEngine, RebindsOnlyWhenTheDefinitionChanges) {
   EXPECT_FALSE(bend_only.rebound);
   d.sections[0].keypoints[1].y = 0.25;
   const PreviewEngine::Frame moved = engine.compute(d, 90);
-  ASSERT_TRUE(moved.error.empty());
+  ASSERT_TRUE(moved.ok());
   EXPECT_GT(moved.bind_ms, 0.0);
   EXPECT_TRUE(moved.rebound);
   EXPECT_GT(maxDifference(first.positions, moved.positions), 1e-3);
@@ -1088,7 +1088,7 @@ TEST(PreviewEngine, RebindsOnlyWhenTheDefinitionChanges) {
                                   std::to_string(moved.bind_ms + moved.frame_ms));
   std::printf("preview, 100k vertices, one keypoint moved: bind %.2f ms + frame %.2f ms\n",
               moved.bind_ms, moved.frame_ms);
-  EXPECT_FALSE(engine.compute(d, std::nan("")).error.empty());
+  EXPECT_FALSE(engine.compute(d, std::nan("")).ok());
 }
 
 TEST_F(ServerTest, StillUpAfterEverything) {

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "bulgekit/catalogue.h"
+#include "bulgekit/diagnostic.h"
 #include "bulgekit/rig.h"
 
 namespace bulgekit {
@@ -49,10 +50,10 @@ class BulgeServer {
   BulgeServer(const BulgeServer&) = delete;
   BulgeServer& operator=(const BulgeServer&) = delete;
 
-  // Checks the project, binds the socket and starts serving. Returns the error
-  // message when the project has no misc_data/ or the address cannot be bound;
-  // calling it twice is an error.
-  [[nodiscard]] std::optional<std::string> start();
+  // Checks the project, binds the socket and starts serving. An error when the
+  // project has no misc_data/ or the address cannot be bound; calling it twice
+  // is an error.
+  Status start();
 
   // Stops accepting, finishes the requests in flight and joins the thread.
   // Safe to call more than once, and from any thread (a signal waiter).
@@ -116,7 +117,9 @@ class PreviewEngine {
     bool rebound = false;          // whether this call rebound (the definition changed)
     double bind_ms = 0;            // time spent rebinding (0 when the binding was cached)
     double frame_ms = 0;           // time spent posing and deforming
-    std::string error;             // empty on success (then positions are complete)
+    // Why it failed, when it did (else positions are complete).
+    std::vector<Diagnostic> diagnostics;
+    [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
   };
 
   // Positions with `definition` (its code is replaced by each joint's code)
