@@ -144,7 +144,7 @@ void bindRebake(py::module_& m) {
       [](const fs::path& output) -> py::object {
         const ProvenanceRead read = readProvenance(output);
         if (!read.provenance) {
-          if (read.missing) raise(exceptions().scene_error, read.error);
+          if (read.missing) raise(exceptions().scene_error, firstError(read.diagnostics)->message);
           return py::none();
         }
         return py::module_::import("json").attr("loads")(provenanceJson(*read.provenance));

@@ -299,15 +299,23 @@ std::string provenanceJson(const BakeProvenance& provenance) {
   return provenanceToJson(provenance).dump(2);
 }
 
+namespace {
+
+// `read`, with `error` as its diagnostic when it holds no record.
+ProvenanceRead withError(ProvenanceRead read, std::string error) {
+  if (!read.provenance) read.diagnostics.push_back(errorDiagnostic(std::move(error)));
+  return read;
+}
+
+}  // namespace
+
 ProvenanceRead parseProvenanceJson(std::string_view text) {
   ProvenanceRead read;
   const nlohmann::json json = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (json.is_discarded()) {
-    read.error = "the record is not valid JSON";
-    return read;
-  }
-  read.provenance = provenanceFromJson(json, read.error);
-  return read;
+  if (json.is_discarded()) return withError(std::move(read), "the record is not valid JSON");
+  std::string error;
+  read.provenance = provenanceFromJson(json, error);
+  return withError(std::move(read), std::move(error));
 }
 
 static std::optional<Diagnostic> stampOnce(SceneDocument& document,
@@ -390,24 +398,23 @@ std::optional<std::string> gltfJsonText(const std::filesystem::path& path, std::
 
 ProvenanceRead readProvenance(const std::filesystem::path& output) {
   ProvenanceRead read;
-  const std::optional<std::string> text = gltfJsonText(output, read.error, read.missing);
-  if (!text) return read;
+  std::string unread;
+  const std::optional<std::string> text = gltfJsonText(output, unread, read.missing);
+  if (!text) return withError(std::move(read), std::move(unread));
   const nlohmann::json json = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
   if (json.is_discarded() || !json.is_object()) {
-    read.error = quotePath(output) + " is not glTF: its JSON does not parse";
-    return read;
+    return withError(std::move(read), quotePath(output) + " is not glTF: its JSON does not parse");
   }
   const auto asset = json.find("asset");
   if (asset == json.end() || !asset->is_object() || !asset->contains("extras") ||
       !(*asset)["extras"].is_object() || !(*asset)["extras"].contains("bulgekit")) {
-    read.error =
-        quotePath(output) + " has no asset.extras.bulgekit, the record of what it was baked from";
-    return read;
+    return withError(std::move(read), quotePath(output) +
+                                          " has no asset.extras.bulgekit, the record of what it "
+                                          "was baked from");
   }
   std::string error;
   read.provenance = provenanceFromJson((*asset)["extras"]["bulgekit"], error);
-  if (!read.provenance) read.error = quotePath(output) + ": asset.extras.bulgekit: " + error;
-  return read;
+  return withError(std::move(read), quotePath(output) + ": asset.extras.bulgekit: " + error);
 }
 
 }  // namespace bulgekit

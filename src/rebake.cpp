@@ -16,6 +16,7 @@
 #include "provenance.h"
 #include "quoting.h"
 #include "scene_uri.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -128,7 +129,7 @@ std::vector<StaleReason> staleReasons(const std::filesystem::path& scene,
     return reasons;
   }
   if (!read.provenance) {
-    reasons.push_back({StaleCause::kNoProvenance, read.error});
+    reasons.push_back({StaleCause::kNoProvenance, firstError(read.diagnostics)->message});
     return reasons;
   }
   const BakeProvenance& p = *read.provenance;
@@ -332,6 +333,10 @@ std::string writePlan(const std::vector<BakeTarget>& targets, const RebakeSettin
 
 PlanTaskRead readPlanTask(std::string_view text, std::string_view name, std::size_t number) {
   PlanTaskRead read;
+  const auto fail = [&read](std::string message) {
+    read.diagnostics.push_back(errorDiagnostic(std::move(message)));
+    return read;
+  };
   std::vector<std::string_view> lines;
   for (std::size_t start = 0; start < text.size();) {
     std::size_t end = text.find('\n', start);
@@ -341,34 +346,29 @@ PlanTaskRead readPlanTask(std::string_view text, std::string_view name, std::siz
   }
   read.task_count = lines.size();
   if (number < 1 || number > lines.size()) {
-    read.error = fmt::format("{}: there is no task {}: the plan has {} (tasks are numbered from 1)",
-                             name, number, lines.size());
-    return read;
+    return fail(fmt::format("{}: there is no task {}: the plan has {} (tasks are numbered from 1)",
+                            name, number, lines.size()));
   }
   const std::string where = fmt::format("{}:{}", name, number);
   const nlohmann::json json =
       nlohmann::json::parse(lines[number - 1], nullptr, /*allow_exceptions=*/false);
   if (json.is_discarded() || !json.is_object()) {
-    read.error = where + ": error: not a JSON object (a plan is written by bulge rebake --plan)";
-    return read;
+    return fail(where + ": error: not a JSON object (a plan is written by bulge rebake --plan)");
   }
   PlanTask task;
   for (const char* key : {"project", "scene", "output"}) {
     if (!json.contains(key) || !json[key].is_string() ||
         std::filesystem::path(json[key].get<std::string>()).is_relative()) {
-      read.error = fmt::format("{}: error: \"{}\" is missing or not an absolute path", where, key);
-      return read;
+      return fail(fmt::format("{}: error: \"{}\" is missing or not an absolute path", where, key));
     }
   }
   for (const char* key : {"tolerance", "fps"}) {
     if (!json.contains(key) || !json[key].is_number()) {
-      read.error = fmt::format("{}: error: \"{}\" is missing or not a number", where, key);
-      return read;
+      return fail(fmt::format("{}: error: \"{}\" is missing or not a number", where, key));
     }
   }
   if (!json.contains("quantize") || !json["quantize"].is_boolean()) {
-    read.error = where + ": error: \"quantize\" is missing or not true/false";
-    return read;
+    return fail(where + ": error: \"quantize\" is missing or not true/false");
   }
   task.target.project = json["project"].get<std::string>();
   task.target.scene = json["scene"].get<std::string>();
@@ -377,8 +377,7 @@ PlanTaskRead readPlanTask(std::string_view text, std::string_view name, std::siz
   task.settings.fps = json["fps"].get<double>();
   task.settings.quantize = json["quantize"].get<bool>();
   if (!(task.settings.tolerance > 0) || task.settings.fps < 0) {
-    read.error = where + ": error: \"tolerance\" must be > 0 and \"fps\" not negative";
-    return read;
+    return fail(where + ": error: \"tolerance\" must be > 0 and \"fps\" not negative");
   }
   read.task = std::move(task);
   return read;

@@ -18,6 +18,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The read's error, empty when there is none.
+template <typename Read>
+std::string errorOf(const Read& read) {
+  const Diagnostic* error = firstError(read.diagnostics);
+  return error ? error->message : std::string();
+}
+
 TEST(Sha256, MatchesTheStandardsExamples) {
   EXPECT_EQ(sha256Hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
   EXPECT_EQ(sha256Hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
@@ -69,12 +76,12 @@ BakeProvenance sampleRecord() {
 TEST(ProvenanceJson, RoundTrips) {
   const BakeProvenance p = sampleRecord();
   const ProvenanceRead read = parseProvenanceJson(provenanceJson(p));
-  ASSERT_TRUE(read.provenance) << read.error;
+  ASSERT_TRUE(read.provenance) << errorOf(read);
   EXPECT_EQ(*read.provenance, p);
 }
 
 TEST(ProvenanceJson, RefusesBrokenRecordsNamingTheField) {
-  const auto error = [](const std::string& json) { return parseProvenanceJson(json).error; };
+  const auto error = [](const std::string& json) { return errorOf(parseProvenanceJson(json)); };
   EXPECT_EQ(error("not json"), "the record is not valid JSON");
   EXPECT_EQ(error("[]"), "asset.extras.bulgekit is not an object");
   std::string text = provenanceJson(sampleRecord());
@@ -119,19 +126,19 @@ TEST(Plan, WritesOneLinePerStaleTargetAndReadsItBack) {
   const std::string plan = writePlan({stale, fresh, second}, settings);
   EXPECT_EQ(std::count(plan.begin(), plan.end(), '\n'), 2);
   const PlanTaskRead two = readPlanTask(plan, "plan", 2);
-  ASSERT_TRUE(two.task) << two.error;
+  ASSERT_TRUE(two.task) << errorOf(two);
   EXPECT_EQ(two.task_count, 2u);
   EXPECT_EQ(two.task->target.scene, "/p/wire/c.gltf");
   EXPECT_EQ(two.task->target.output, "/p/out/a_bulged.glb");
   EXPECT_EQ(two.task->settings.fps, 30);
   EXPECT_TRUE(two.task->settings.quantize);
-  EXPECT_EQ(readPlanTask(plan, "plan", 3).error,
+  EXPECT_EQ(errorOf(readPlanTask(plan, "plan", 3)),
             "plan: there is no task 3: the plan has 2 (tasks are numbered from 1)");
-  EXPECT_EQ(readPlanTask(plan, "plan", 0).error,
+  EXPECT_EQ(errorOf(readPlanTask(plan, "plan", 0)),
             "plan: there is no task 0: the plan has 2 (tasks are numbered from 1)");
-  EXPECT_EQ(readPlanTask("{\"project\": \"rel\"}\n", "p", 1).error,
+  EXPECT_EQ(errorOf(readPlanTask("{\"project\": \"rel\"}\n", "p", 1)),
             "p:1: error: \"project\" is missing or not an absolute path");
-  EXPECT_EQ(readPlanTask("nope\n", "p", 1).error,
+  EXPECT_EQ(errorOf(readPlanTask("nope\n", "p", 1)),
             "p:1: error: not a JSON object (a plan is written by bulge rebake --plan)");
 }
 
@@ -165,7 +172,7 @@ TEST(StaleReasons, FollowTheRecordOfARealBake) {
   EXPECT_TRUE(staleReasons(target.scene, target.output, catalogue, settings).empty());
 
   const ProvenanceRead read = readProvenance(target.output);
-  ASSERT_TRUE(read.provenance) << read.error;
+  ASSERT_TRUE(read.provenance) << errorOf(read);
   std::ifstream in(target.scene, std::ios::binary);
   const std::string scene_bytes((std::istreambuf_iterator<char>(in)), {});
   EXPECT_EQ(read.provenance->content.sha256, sha256Hex(scene_bytes));

@@ -110,7 +110,10 @@ Status stampProvenance(SceneDocument& document, const BakeProvenance& provenance
 struct ProvenanceRead {
   std::optional<BakeProvenance> provenance;
   bool missing = false;  // no file at `output`
-  std::string error;     // why there is no record: unreadable file, no record, bad field
+  // Why there is no record (unreadable file, no record, bad field): an error
+  // whenever `provenance` is empty.
+  std::vector<Diagnostic> diagnostics;
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 [[nodiscard]] ProvenanceRead readProvenance(const std::filesystem::path& output);
 
@@ -245,8 +248,9 @@ struct PlanTask {
 // file and line.
 struct PlanTaskRead {
   std::optional<PlanTask> task;
-  std::size_t task_count = 0;  // lines of the plan
-  std::string error;
+  std::size_t task_count = 0;           // lines of the plan
+  std::vector<Diagnostic> diagnostics;  // an error whenever `task` is empty
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 [[nodiscard]] PlanTaskRead readPlanTask(std::string_view plan_text, std::string_view plan_name,
                                         std::size_t number);

@@ -90,7 +90,7 @@ int runTask(const RebakeOptions& options) {
   const bulgekit::PlanTaskRead read =
       bulgekit::readPlanTask(*plan.contents, options.plan, options.task);
   if (!read.task) {
-    printError(read.error);
+    printError(bulgekit::firstError(read.diagnostics)->message);
     return kExitUsage;
   }
   const bulgekit::TargetBake bake = bulgekit::runPlanTask(*read.task);
