@@ -4,6 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "status.h"
+
 namespace bulgekit {
 
 namespace {
@@ -83,33 +85,32 @@ std::string diagnosticsToJson(const std::vector<Diagnostic>& diagnostics) {
 
 DefinitionParse definitionFromJson(std::string_view text) {
   DefinitionParse result;
+  const auto fail = [&result](std::string message) {
+    result.diagnostics.push_back(errorDiagnostic(std::move(message)));
+    return result;
+  };
   const json value = json::parse(text.begin(), text.end(), nullptr, false);
   if (value.is_discarded()) {
-    result.error = "the body is not valid JSON";
-    return result;
+    return fail("the body is not valid JSON");
   }
   if (!value.is_object()) {
-    result.error = "a definition must be a JSON object";
-    return result;
+    return fail("a definition must be a JSON object");
   }
   Definition definition;
   if (!value.contains("name") || !value["name"].is_string()) {
-    result.error = "field 'name' must be a string";
-    return result;
+    return fail("field 'name' must be a string");
   }
   definition.name = value["name"].get<std::string>();
   if (value.contains("code")) {
     const json& code = value["code"];
     if (!code.is_number_integer() || code.get<std::int64_t>() < 0 ||
         code.get<std::int64_t>() > kMaxCode) {
-      result.error = "field 'code' must be an integer from 0 to 2147483647";
-      return result;
+      return fail("field 'code' must be an integer from 0 to 2147483647");
     }
     definition.code = static_cast<std::int32_t>(code.get<std::int64_t>());
   }
   if (!value.contains("sections") || !value["sections"].is_array()) {
-    result.error = "field 'sections' must be an array";
-    return result;
+    return fail("field 'sections' must be an array");
   }
   const json& sections = value["sections"];
   for (std::size_t s = 0; s < sections.size(); ++s) {
@@ -117,28 +118,24 @@ DefinitionParse definitionFromJson(std::string_view text) {
     const std::string where = "sections[" + std::to_string(s) + "]";
     if (!section_value.is_object() || !section_value.contains("angle") ||
         !section_value["angle"].is_number_integer()) {
-      result.error = "field '" + where + ".angle' must be an integer";
-      return result;
+      return fail("field '" + where + ".angle' must be an integer");
     }
     const std::int64_t angle = section_value["angle"].get<std::int64_t>();
     if (angle < 0 || angle > kMaxAngle) {
-      result.error = "field '" + where + ".angle' must be from 0 to 360";
-      return result;
+      return fail("field '" + where + ".angle' must be from 0 to 360");
     }
     Section section;
     section.angle = static_cast<int>(angle);
     if (!section_value.contains("keypoints") || !section_value["keypoints"].is_array()) {
-      result.error = "field '" + where + ".keypoints' must be an array";
-      return result;
+      return fail("field '" + where + ".keypoints' must be an array");
     }
     const json& keypoints = section_value["keypoints"];
     for (std::size_t k = 0; k < keypoints.size(); ++k) {
       const json& triple = keypoints[k];
       if (!triple.is_array() || triple.size() != 3 || !triple[0].is_number() ||
           !triple[1].is_number() || !triple[2].is_number()) {
-        result.error = "field '" + where + ".keypoints[" + std::to_string(k) +
-                       "]' must be an array of 3 numbers [p, x, y]";
-        return result;
+        return fail("field '" + where + ".keypoints[" + std::to_string(k) +
+                    "]' must be an array of 3 numbers [p, x, y]");
       }
       section.keypoints.push_back(
           {triple[0].get<double>(), triple[1].get<double>(), triple[2].get<double>()});

@@ -106,7 +106,8 @@ Definition definitionField(const json& body, const std::string& field) {
     throw HttpError{400, fmt::format("field '{}' must be a definition object", field)};
   }
   DefinitionParse parsed = definitionFromJson(body[field].dump());
-  if (!parsed.definition) throw HttpError{400, fmt::format("{}: {}", field, parsed.error)};
+  if (!parsed.definition)
+    throw HttpError{400, fmt::format("{}: {}", field, firstError(parsed.diagnostics)->message)};
   return std::move(*parsed.definition);
 }
 

@@ -53,7 +53,7 @@ void profile(Api&, const httplib::Request& req, httplib::Response& res) {
   const json wrapped = {
       {"name", "profile"}, {"code", 0}, {"sections", json::array({body["section"]})}};
   DefinitionParse parsed = definitionFromJson(wrapped.dump());
-  if (!parsed.definition) throw HttpError{400, parsed.error};
+  if (!parsed.definition) throw HttpError{400, firstError(parsed.diagnostics)->message};
   const Section& section = parsed.definition->sections.front();
   int samples = 64;
   if (body.contains("samples")) {

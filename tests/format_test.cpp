@@ -633,14 +633,15 @@ TEST(FormatJson, DefinitionRoundTrip) {
   EXPECT_EQ(json, R"({"name":"Deltoid","code":8,"sections":[{"angle":0,"keypoints":[[0,0,0.02],)"
                   R"([0.15,0.16,0.06],[1,1,0]]}]})");
   const DefinitionParse parsed = definitionFromJson(json);
-  ASSERT_TRUE(parsed.definition) << parsed.error;
+  ASSERT_TRUE(parsed.definition) << parsed.diagnostics.at(0).message;
   EXPECT_EQ(*parsed.definition, definition);
   EXPECT_FALSE(definitionFromJson("{").definition);
   EXPECT_FALSE(
       definitionFromJson(R"({"name":"A","sections":[{"angle":400,"keypoints":[]}]})").definition);
-  EXPECT_EQ(
-      definitionFromJson(R"({"name":"A","sections":[{"angle":0,"keypoints":[[0,1]]}]})").error,
-      "field 'sections[0].keypoints[0]' must be an array of 3 numbers [p, x, y]");
+  EXPECT_EQ(definitionFromJson(R"({"name":"A","sections":[{"angle":0,"keypoints":[[0,1]]}]})")
+                .diagnostics.at(0)
+                .message,
+            "field 'sections[0].keypoints[0]' must be an array of 3 numbers [p, x, y]");
 }
 
 }  // namespace

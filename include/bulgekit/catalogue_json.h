@@ -30,7 +30,8 @@ namespace bulgekit {
 
 struct DefinitionParse {
   std::optional<Definition> definition;  // nullopt when the JSON does not have the shape
-  std::string error;                     // names the field at fault
+  std::vector<Diagnostic> diagnostics;   // the error, naming the field at fault
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // Reads one definition in the shape definitionToJson writes. Only the shape is
