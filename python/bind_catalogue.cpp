@@ -25,7 +25,7 @@ namespace {
 // An edit's report as Python sees it: the code it touched and its warnings,
 // or EditError with the rule it broke.
 EditReport checked(EditReport report) {
-  if (!report.ok()) raise(exceptions().edit_error, *report.error);
+  if (!report.ok()) raise(exceptions().edit_error, firstError(report.diagnostics)->message);
   return report;
 }
 
@@ -231,7 +231,7 @@ void bindCatalogue(py::module_& m) {
       "parse_keypoints",
       [](const std::string& text) {
         KeypointParse parsed = parseKeypoints(text);
-        if (!parsed.ok()) raise(exceptions().edit_error, *parsed.error);
+        if (!parsed.ok()) raise(exceptions().edit_error, firstError(parsed.diagnostics)->message);
         return parsed.keypoints;
       },
       py::arg("text"), "Keypoints written `p x y; p x y; ...`, as `bulge section` takes them.");

@@ -8,6 +8,8 @@
 
 #include <fmt/format.h>
 
+#include "status.h"
+
 namespace bulgekit {
 
 namespace {
@@ -25,7 +27,7 @@ std::string describe(const Definition& definition) {
 
 EditReport failure(std::string message) {
   EditReport report;
-  report.error = std::move(message);
+  report.diagnostics.push_back(errorDiagnostic(std::move(message)));
   return report;
 }
 
@@ -97,7 +99,7 @@ SectionAt findSection(const Catalogue& catalogue, std::int32_t code, std::int64_
   }
   const std::optional<std::size_t> index = indexOf(catalogue, code);
   if (!index) {
-    at.error = notFound(code).error;
+    at.error = notFound(code).diagnostics.front().message;
     return at;
   }
   at.definition = *index;
@@ -373,7 +375,7 @@ KeypointParse parseKeypoints(std::string_view text) {
       ++number;
       Keypoint keypoint;
       if (auto why = parseItem(item, fmt::format("keypoint {} (\"{}\")", number, item), keypoint)) {
-        parse.error = std::move(why);
+        parse.diagnostics.push_back(errorDiagnostic(std::move(*why)));
         parse.keypoints.clear();
         return parse;
       }
@@ -383,7 +385,8 @@ KeypointParse parseKeypoints(std::string_view text) {
     text.remove_prefix(end + 1);
   }
   if (parse.keypoints.empty()) {
-    parse.error = "no keypoints given; write them as \"p x y; p x y; ...\"";
+    parse.diagnostics.push_back(
+        errorDiagnostic("no keypoints given; write them as \"p x y; p x y; ...\""));
   }
   return parse;
 }
@@ -393,7 +396,7 @@ KeypointParse parseKeypoint(std::string_view text) {
   Keypoint keypoint;
   const std::string_view item = trim(text);
   if (auto why = parseItem(item, fmt::format("keypoint \"{}\"", item), keypoint)) {
-    parse.error = std::move(why);
+    parse.diagnostics.push_back(errorDiagnostic(std::move(*why)));
     return parse;
   }
   parse.keypoints.push_back(keypoint);

@@ -73,9 +73,9 @@ MergeResult mergeDefinitions(const Catalogue& target, const std::vector<const De
       EditReport report =
           insertDefinition(result.catalogue, result.catalogue.definitions.size(), std::move(added));
       if (!report.ok()) {
-        result.diagnostics.push_back(
-            errorDiagnostic(fmt::format("cannot merge \"{}\" (code {}): {}", definition->name,
-                                        definition->code, *report.error)));
+        result.diagnostics.push_back(errorDiagnostic(
+            fmt::format("cannot merge \"{}\" (code {}): {}", definition->name, definition->code,
+                        firstError(report.diagnostics)->message)));
         return result;
       }
     }

@@ -86,7 +86,8 @@ std::function<EditOutcome(Catalogue&)> CatalogueStore::checkedEdit(
       refusal = std::move(error);
       return EditOutcome::refuse(refusal->message);
     }
-    if (!applied.report.ok()) return EditOutcome::refuse(*applied.report.error);
+    if (!applied.report.ok())
+      return EditOutcome::refuse(firstError(applied.report.diagnostics)->message);
     return EditOutcome::save();
   };
 }

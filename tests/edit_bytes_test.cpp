@@ -263,8 +263,12 @@ TEST(EditBytes, SkippedCodesAreReserved) {
   const Catalogue before = catalogue;
   const EditReport recode = recodeDefinition(catalogue, 2, 12);
   ASSERT_FALSE(recode.ok());
-  EXPECT_NE(recode.error->find("\"Broken\" at line 13"), std::string::npos) << *recode.error;
-  EXPECT_NE(recode.error->find("angle 400 is out of range"), std::string::npos) << *recode.error;
+  EXPECT_NE(firstError(recode.diagnostics)->message.find("\"Broken\" at line 13"),
+            std::string::npos)
+      << firstError(recode.diagnostics)->message;
+  EXPECT_NE(firstError(recode.diagnostics)->message.find("angle 400 is out of range"),
+            std::string::npos)
+      << firstError(recode.diagnostics)->message;
   EXPECT_FALSE(addDefinition(catalogue, "Twelve", 12).ok());
   EXPECT_EQ(catalogue, before);
   EXPECT_EQ(nextFreeCode(catalogue), 13);

@@ -16,6 +16,13 @@
 namespace bulgekit {
 namespace {
 
+// The result's error, empty when there is none.
+template <typename Result>
+std::string firstMessage(const Result& result) {
+  const Diagnostic* error = firstError(result.diagnostics);
+  return error ? error->message : std::string();
+}
+
 Definition flat(std::string name, std::int32_t code) {
   return Definition{std::move(name), code, flatSections()};
 }
@@ -45,14 +52,14 @@ constexpr char kWithSkipped[] =
 void expectRefusedUnchanged(const Catalogue& before, const Catalogue& after,
                             const EditReport& report, const std::string& rule) {
   ASSERT_FALSE(report.ok());
-  EXPECT_NE(report.error->find(rule), std::string::npos) << *report.error;
+  EXPECT_NE(firstMessage(report).find(rule), std::string::npos) << firstMessage(report);
   EXPECT_EQ(before, after);
 }
 
 TEST(EditingAdd, FlatWithTheNextFreeCode) {
   Catalogue catalogue = sample();
   const EditReport report = addDefinition(catalogue, "New one");
-  ASSERT_TRUE(report.ok()) << *report.error;
+  ASSERT_TRUE(report.ok()) << firstMessage(report);
   EXPECT_EQ(report.code, 10);
   ASSERT_EQ(catalogue.definitions.size(), 3u);
   EXPECT_EQ(catalogue.definitions.back(), flat("New one", 10));
@@ -71,7 +78,7 @@ TEST(EditingAdd, IntoAnEmptyCatalogueTakesCodeZero) {
 TEST(EditingAdd, LikeCopiesTheSections) {
   Catalogue catalogue = sample();
   const EditReport report = addDefinition(catalogue, "Generic copy", 40, 5);
-  ASSERT_TRUE(report.ok()) << *report.error;
+  ASSERT_TRUE(report.ok()) << firstMessage(report);
   EXPECT_EQ(report.code, 40);
   EXPECT_EQ(catalogue.definitions.back().sections, catalogue.definitions.front().sections);
 }
@@ -316,7 +323,7 @@ TEST(EditingNextFreeCode, CountsReservedCodes) {
 
 TEST(EditingParseKeypoints, ReadsItems) {
   const KeypointParse parse = parseKeypoints("0 0 0; 0.5 .5 1e-3;\t1 1 -0.25 ;");
-  ASSERT_TRUE(parse.ok()) << *parse.error;
+  ASSERT_TRUE(parse.ok()) << firstMessage(parse);
   ASSERT_EQ(parse.keypoints.size(), 3u);
   EXPECT_EQ(parse.keypoints[1], (Keypoint{0.5, 0.5, 0.001}));
   EXPECT_EQ(parse.keypoints[2], (Keypoint{1, 1, -0.25}));
@@ -328,7 +335,7 @@ TEST(EditingParseKeypoints, NamesTheItemAtFault) {
     const KeypointParse parse = parseKeypoints(text);
     EXPECT_FALSE(parse.ok());
     EXPECT_TRUE(parse.keypoints.empty());
-    return parse.error.value_or("");
+    return firstMessage(parse);
   };
   EXPECT_EQ(errorOf("0 0 0; 0.5 abc 1"),
             "keypoint 2 (\"0.5 abc 1\"): 'abc' is not a decimal number");
@@ -340,7 +347,7 @@ TEST(EditingParseKeypoints, NamesTheItemAtFault) {
   EXPECT_EQ(errorOf("0 0 1e999"),
             "keypoint 1 (\"0 0 1e999\"): '1e999' is out of the range of a double");
   EXPECT_NE(errorOf(" ; ;").find("no keypoints given"), std::string::npos);
-  EXPECT_EQ(parseKeypoint("0.5 0.5").error.value_or(""),
+  EXPECT_EQ(firstMessage(parseKeypoint("0.5 0.5")),
             "keypoint \"0.5 0.5\": expected three numbers p x y, found 2");
   EXPECT_EQ(parseKeypoint(" 0.5 0.5 0.1 ").keypoints.at(0), (Keypoint{0.5, 0.5, 0.1}));
 }
@@ -398,7 +405,7 @@ RC_GTEST_PROP(EditingProperty, EveryEditLeavesAValidCatalogueOrChangesNothing, (
       RC_ASSERT(readCatalogue(writeCatalogue(catalogue)).catalogue == catalogue);
     } else {
       RC_ASSERT(catalogue == before);
-      RC_ASSERT(!report.error->empty());
+      RC_ASSERT(!firstMessage(report).empty());
     }
   }
 }

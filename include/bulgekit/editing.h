@@ -26,17 +26,19 @@
 #include <vector>
 
 #include "bulgekit/catalogue.h"
+#include "bulgekit/diagnostic.h"
 
 namespace bulgekit {
 
-// What an edit did. On failure the catalogue is unchanged and `error` is the
-// rule broken (the message of the check* function of catalogue.h when a rule
-// of the format was broken, prefixed with what was being edited).
+// What an edit did. On failure the catalogue is unchanged and the error in
+// `diagnostics` is the rule broken (the message of the check* function of
+// catalogue.h when a rule of the format was broken, prefixed with what was
+// being edited).
 struct EditReport {
-  std::optional<std::string> error;
+  std::vector<Diagnostic> diagnostics;
   std::int32_t code = 0;              // the definition edited (for an add: its new code)
   std::vector<std::string> warnings;  // the edit was made, but e.g. the name is not unique
-  [[nodiscard]] bool ok() const { return !error; }
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // The flat shape of a new definition: one section at angle 0 with the
@@ -121,9 +123,9 @@ struct EditReport {
 [[nodiscard]] EditReport removeDefinition(Catalogue& catalogue, std::int32_t code);
 
 struct KeypointParse {
-  std::vector<Keypoint> keypoints;   // empty on error
-  std::optional<std::string> error;  // names the item at fault (1-based) and why
-  [[nodiscard]] bool ok() const { return !error; }
+  std::vector<Keypoint> keypoints;      // empty on error
+  std::vector<Diagnostic> diagnostics;  // the error: names the item at fault (1-based) and why
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // Parses keypoints written `p x y; p x y; ...`: items separated by `;`, each

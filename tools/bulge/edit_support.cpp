@@ -242,7 +242,8 @@ int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes) {
     bulgekit::Catalogue trial = now->catalogue;
     const bulgekit::EditReport tried = spec.apply(trial);
     if (!tried.ok()) {
-      printError(fmt::format("refused: {}; nothing was changed", *tried.error));
+      printError(fmt::format("refused: {}; nothing was changed",
+                             bulgekit::firstError(tried.diagnostics)->message));
       return kExitFaulty;
     }
     std::string change = spec.change;
@@ -264,7 +265,8 @@ int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes) {
                       target.file.display_name));
     }
     report = spec.apply(catalogue);
-    if (!report.ok()) return bulgekit::EditOutcome::refuse(*report.error);
+    if (!report.ok())
+      return bulgekit::EditOutcome::refuse(bulgekit::firstError(report.diagnostics)->message);
     return bulgekit::EditOutcome::save();
   };
   if (spec.plan_scenes && target.wire) {

@@ -66,7 +66,8 @@ int runKeypoint(const KeypointOptions& options) {
   if (keypoint_text) {
     const bulgekit::KeypointParse parse = bulgekit::parseKeypoint(*keypoint_text);
     if (!parse.ok()) {
-      printError(fmt::format("refused: {}; nothing was changed", *parse.error));
+      printError(fmt::format("refused: {}; nothing was changed",
+                             bulgekit::firstError(parse.diagnostics)->message));
       return kExitFaulty;
     }
     keypoint = parse.keypoints.front();

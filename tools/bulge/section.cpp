@@ -32,7 +32,8 @@ int runSection(const SectionOptions& options, bool keypoints_given) {
   if (keypoints_given) {
     keypoints = bulgekit::parseKeypoints(options.keypoints);
     if (!keypoints.ok()) {
-      printError(fmt::format("refused: --keypoints: {}; nothing was changed", *keypoints.error));
+      printError(fmt::format("refused: --keypoints: {}; nothing was changed",
+                             bulgekit::firstError(keypoints.diagnostics)->message));
       return kExitFaulty;
     }
   }
