@@ -12,6 +12,7 @@
 #include "bulgekit/journal.h"
 #include "bulgekit/scene.h"
 #include "posix_file.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -55,9 +56,9 @@ MergeResult mergeDefinitions(const Catalogue& target, const std::vector<const De
       if (holder || skipped) {
         const std::optional<std::int32_t> code = nextFreeCode(result.catalogue, incoming_codes);
         if (!code) {
-          result.error =
+          result.diagnostics.push_back(errorDiagnostic(
               fmt::format("cannot give \"{}\" (code {}) a new code: every code is in use",
-                          definition->name, definition->code);
+                          definition->name, definition->code)));
           return result;
         }
         entry.action = MergeAction::kRecoded;
@@ -72,8 +73,9 @@ MergeResult mergeDefinitions(const Catalogue& target, const std::vector<const De
       EditReport report =
           insertDefinition(result.catalogue, result.catalogue.definitions.size(), std::move(added));
       if (!report.ok()) {
-        result.error = fmt::format("cannot merge \"{}\" (code {}): {}", definition->name,
-                                   definition->code, *report.error);
+        result.diagnostics.push_back(errorDiagnostic(
+            fmt::format("cannot merge \"{}\" (code {}): {}", definition->name, definition->code,
+                        firstError(report.diagnostics)->message)));
         return result;
       }
     }
@@ -147,10 +149,10 @@ std::optional<std::string> remappedBytes(
     std::span<const CodeRemap> remap, bool binary) {
   for (auto [name, attributes] : joints) {
     attributes.code = remapCode(remap, attributes.code);
-    if (assignBulge(document, name, attributes)) return std::nullopt;
+    if (!assignBulge(document, name, attributes).ok()) return std::nullopt;
   }
   SceneBytes bytes = encodeScene(document, binary);
-  if (bytes.error) return std::nullopt;
+  if (!bytes.ok()) return std::nullopt;
   return std::string(bytes.bytes.begin(), bytes.bytes.end());
 }
 
@@ -239,7 +241,8 @@ MergeResult copyDefinitions(const Catalogue& target, const Catalogue& source,
     if (!definition) {
       MergeResult result;
       result.catalogue = target;
-      result.error = fmt::format("no bulge with code {} in the source catalogue", code);
+      result.diagnostics.push_back(
+          errorDiagnostic(fmt::format("no bulge with code {} in the source catalogue", code)));
       return result;
     }
     chosen.push_back(definition);
@@ -278,8 +281,9 @@ SceneCopyDocuments remapSceneCopy(const fs::path& from_dir, const fs::path& to_d
     for (auto& [name, attributes] : scene.joints) {
       const std::int32_t from = attributes.code;
       attributes.code = remapCode(remap, from);
-      if (std::optional<Diagnostic> error = assignBulge(remapped.document, name, attributes)) {
-        out.plan.diagnostics.push_back(*error);
+      if (Status error = assignBulge(remapped.document, name, attributes); !error.ok()) {
+        out.plan.diagnostics.insert(out.plan.diagnostics.end(), error.diagnostics.begin(),
+                                    error.diagnostics.end());
         out.scenes.clear();
         return out;
       }
@@ -310,16 +314,18 @@ SceneCopyResult copyScenes(const fs::path& from_dir, const fs::path& to_dir,
     for (auto& [name, attributes] : scene.joints) {
       const std::int32_t from = attributes.code;
       attributes.code = remapCode(remap, from);
-      if (std::optional<Diagnostic> error = assignBulge(document, name, attributes)) {
-        result.diagnostics.push_back(*error);
+      if (Status error = assignBulge(document, name, attributes); !error.ok()) {
+        result.diagnostics.insert(result.diagnostics.end(), error.diagnostics.begin(),
+                                  error.diagnostics.end());
         failed = true;
         break;
       }
       joints.push_back({scene.item.to, name, from, attributes.code});
     }
     if (failed) continue;
-    if (std::optional<Diagnostic> error = saveScene(document, scene.item.to)) {
-      result.diagnostics.push_back(*error);
+    if (Status error = saveScene(document, scene.item.to); !error.ok()) {
+      result.diagnostics.insert(result.diagnostics.end(), error.diagnostics.begin(),
+                                error.diagnostics.end());
       continue;
     }
     result.written.push_back(scene.item.to);

@@ -183,11 +183,11 @@ TEST(EditBytes, MergeAndCopyAppendOnlyWhatTheyBring) {
       "bulge: \"E\" code: 13\r\nangle: 0\r\n0.000000 0.000000 0.000000\r\n"
       "1.000000 1.000000 0.500000";
   const MergeResult merged = mergeCatalogues(handMade(), incoming);
-  ASSERT_TRUE(merged.ok()) << *merged.error;
+  ASSERT_TRUE(merged.ok()) << firstError(merged.diagnostics)->message;
   expectSaved(merged.catalogue, file() + kEnd + e13 + kEnd);
   const std::int32_t codes[] = {2};
   const MergeResult copied = copyDefinitions(handMade(), incoming, codes);
-  ASSERT_TRUE(copied.ok()) << *copied.error;
+  ASSERT_TRUE(copied.ok()) << firstError(copied.diagnostics)->message;
   expectSaved(copied.catalogue, file() + kEnd + e13 + kEnd);
 }
 
@@ -263,8 +263,12 @@ TEST(EditBytes, SkippedCodesAreReserved) {
   const Catalogue before = catalogue;
   const EditReport recode = recodeDefinition(catalogue, 2, 12);
   ASSERT_FALSE(recode.ok());
-  EXPECT_NE(recode.error->find("\"Broken\" at line 13"), std::string::npos) << *recode.error;
-  EXPECT_NE(recode.error->find("angle 400 is out of range"), std::string::npos) << *recode.error;
+  EXPECT_NE(firstError(recode.diagnostics)->message.find("\"Broken\" at line 13"),
+            std::string::npos)
+      << firstError(recode.diagnostics)->message;
+  EXPECT_NE(firstError(recode.diagnostics)->message.find("angle 400 is out of range"),
+            std::string::npos)
+      << firstError(recode.diagnostics)->message;
   EXPECT_FALSE(addDefinition(catalogue, "Twelve", 12).ok());
   EXPECT_EQ(catalogue, before);
   EXPECT_EQ(nextFreeCode(catalogue), 13);

@@ -103,15 +103,17 @@ struct SceneForBake {
 // Writes `provenance` into the document's asset.extras.bulgekit, keeping every
 // other key of asset.extras. An error when asset.extras is there but is not an
 // object (it would be lost).
-[[nodiscard]] std::optional<Diagnostic> stampProvenance(SceneDocument& document,
-                                                        const BakeProvenance& provenance);
+Status stampProvenance(SceneDocument& document, const BakeProvenance& provenance);
 
 // The record of the bake at `output`, read without decoding its meshes (a .glb's
 // JSON chunk, or a .gltf's JSON).
 struct ProvenanceRead {
   std::optional<BakeProvenance> provenance;
   bool missing = false;  // no file at `output`
-  std::string error;     // why there is no record: unreadable file, no record, bad field
+  // Why there is no record (unreadable file, no record, bad field): an error
+  // whenever `provenance` is empty.
+  std::vector<Diagnostic> diagnostics;
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 [[nodiscard]] ProvenanceRead readProvenance(const std::filesystem::path& output);
 
@@ -246,8 +248,9 @@ struct PlanTask {
 // file and line.
 struct PlanTaskRead {
   std::optional<PlanTask> task;
-  std::size_t task_count = 0;  // lines of the plan
-  std::string error;
+  std::size_t task_count = 0;           // lines of the plan
+  std::vector<Diagnostic> diagnostics;  // an error whenever `task` is empty
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 [[nodiscard]] PlanTaskRead readPlanTask(std::string_view plan_text, std::string_view plan_name,
                                         std::size_t number);

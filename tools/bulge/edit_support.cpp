@@ -246,7 +246,8 @@ int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes) {
     bulgekit::Catalogue trial = now->catalogue;
     const bulgekit::EditReport tried = spec.apply(trial);
     if (!tried.ok()) {
-      printError(fmt::format("refused: {}; nothing was changed", *tried.error));
+      printError(fmt::format("refused: {}; nothing was changed",
+                             bulgekit::firstError(tried.diagnostics)->message));
       return kExitFaulty;
     }
     std::string change = spec.change;
@@ -268,7 +269,8 @@ int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes) {
                       target.file.display_name));
     }
     report = spec.apply(catalogue);
-    if (!report.ok()) return bulgekit::EditOutcome::refuse(*report.error);
+    if (!report.ok())
+      return bulgekit::EditOutcome::refuse(bulgekit::firstError(report.diagnostics)->message);
     return bulgekit::EditOutcome::save();
   };
   if (spec.plan_scenes && target.wire) {
@@ -462,7 +464,8 @@ int runMerge(const EditTarget& target, const MergeSpec& spec) {
     if (!now) return kExitUsage;
     out.merged = mergeInto(now->catalogue, spec);
     if (!out.merged.ok()) {
-      printError(fmt::format("refused: {}; nothing was changed", *out.merged.error));
+      printError(fmt::format("refused: {}; nothing was changed",
+                             bulgekit::firstError(out.merged.diagnostics)->message));
       return kExitFaulty;
     }
     plan(out.merged);
@@ -480,7 +483,8 @@ int runMerge(const EditTarget& target, const MergeSpec& spec) {
     // transaction, so that a kill or a full disk leaves all or none of them.
     auto edit = [&](bulgekit::Catalogue& catalogue) {
       out.merged = mergeInto(catalogue, spec);
-      if (!out.merged.ok()) return bulgekit::EditOutcome::refuse(*out.merged.error);
+      if (!out.merged.ok())
+        return bulgekit::EditOutcome::refuse(bulgekit::firstError(out.merged.diagnostics)->message);
       if (!out.merged.changed()) return bulgekit::EditOutcome::keep();
       catalogue = out.merged.catalogue;
       return bulgekit::EditOutcome::save();
@@ -528,7 +532,9 @@ int runMerge(const EditTarget& target, const MergeSpec& spec) {
   bulgekit::EditResult result =
       bulgekit::editCatalogue(target.file, [&](bulgekit::Catalogue& catalogue) {
         out.merged = mergeInto(catalogue, spec);
-        if (!out.merged.ok()) return bulgekit::EditOutcome::refuse(*out.merged.error);
+        if (!out.merged.ok())
+          return bulgekit::EditOutcome::refuse(
+              bulgekit::firstError(out.merged.diagnostics)->message);
         if (!out.merged.changed()) return bulgekit::EditOutcome::keep();
         catalogue = out.merged.catalogue;
         return bulgekit::EditOutcome::save();

@@ -15,9 +15,8 @@ struct UnassignOptions {
 
 int runUnassign(const UnassignOptions& options) {
   const int exit_code = editSceneFile(options.scene, [&](bulgekit::SceneDocument& document) {
-    if (std::optional<bulgekit::Diagnostic> error =
-            bulgekit::unassignBulge(document, options.joint)) {
-      printError(error->message);
+    if (bulgekit::Status error = bulgekit::unassignBulge(document, options.joint); !error.ok()) {
+      printError(error.message());
       return kExitFaulty;
     }
     return kExitOk;
