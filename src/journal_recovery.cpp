@@ -101,11 +101,18 @@ std::vector<fs::path> temporaryFolders(const Project& project) {
   return folders;
 }
 
+// A journalled edit's temporaries, and those of the atomic write of the
+// journal itself (`.NAME.tmp.PID.HEX` beside it, left when the writer is
+// killed mid-write: no later write of the journal need come to remove them).
+bool isEditLeftover(std::string_view file_name) {
+  return isJournalTemporary(file_name) || posix::isTemporaryName(file_name, kJournalFileName);
+}
+
 bool hasLeftovers(const Project& project) {
   std::error_code ec;
   for (const fs::path& folder : temporaryFolders(project)) {
     for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
-      if (isJournalTemporary(it->path().filename().string())) return true;
+      if (isEditLeftover(it->path().filename().string())) return true;
     }
   }
   return false;
@@ -125,6 +132,13 @@ std::vector<std::string> sweepLeftovers(const Project& project) {
                                     storedPath(project, entry)));
       }
     }
+  }
+  // The journal's own temporaries only when no writer holds them (the lock
+  // of removeLeftoverTemporaries()).
+  for (const fs::path& removed :
+       posix::removeLeftoverTemporaries(project.miscData(), kJournalFileName)) {
+    notes.push_back(fmt::format("removed {}, left over from an interrupted edit",
+                                storedPath(project, removed)));
   }
   return notes;
 }

@@ -4,6 +4,8 @@
 // documented format is what the code reads.
 #include "bulgekit/journal.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <string>
@@ -281,6 +283,28 @@ TEST_F(JournalTest, LeftoverTemporariesAreRemoved) {
   EXPECT_EQ(report.notes.size(), 2u);
   EXPECT_FALSE(anyJournalFile(project_.wire()));
   EXPECT_TRUE(fs::exists(project_.wire() / ".a.gltf.notes"));
+  EXPECT_EQ(codesIn(project_.wire() / "a.gltf"), (std::vector<std::int32_t>{5, 5}));
+}
+
+// An edit killed while writing the journal itself leaves the atomic writer's
+// temporary of misc_data/.bulge_journal, and nothing else: that alone sends
+// the next command to recovery, which removes it; one still locked by its
+// writer (a write running) is left alone.
+TEST_F(JournalTest, TheJournalsOwnAbandonedTemporaryIsRemoved) {
+  const fs::path abandoned = project_.miscData() / "..bulge_journal.tmp.4242.0123456789abcdef";
+  const fs::path running = project_.miscData() / "..bulge_journal.tmp.4343.fedcba9876543210";
+  writeText(abandoned, "{\"bulge_journal\": 1, \"half");
+  writeText(running, "{\"bulge_journal\": 1, \"half");
+  const int held = ::open(running.c_str(), O_RDONLY | O_CLOEXEC);
+  ASSERT_GE(held, 0);
+  ASSERT_EQ(::flock(held, LOCK_EX | LOCK_NB), 0);
+  const RecoveryReport report = recoverProject(project_);
+  ::close(held);
+  ASSERT_TRUE(report.ok());
+  EXPECT_FALSE(fs::exists(abandoned));
+  EXPECT_TRUE(fs::exists(running));
+  ASSERT_EQ(report.notes.size(), 1u);
+  EXPECT_NE(report.notes[0].find("..bulge_journal.tmp.4242"), std::string::npos) << report.notes[0];
   EXPECT_EQ(codesIn(project_.wire() / "a.gltf"), (std::vector<std::int32_t>{5, 5}));
 }
 
