@@ -142,11 +142,9 @@ TEST(Character, BakeAgreesWithDeformAtEveryKeyframe) {
   for (double t : info.times) {
     CharacterPose ours = deformCharacter(bind.character, 0, t, pool);
     const std::vector<double> viewer = viewerPositions(baked, 0, 0, t);
-    const std::vector<double> skinning_only = [&] {
-      CharacterPose p = deformCharacterWithAmount(bind.character, 0, t, 0.0f, pool);
-      return std::vector<double>(p.primitives[0].positions.begin(),
-                                 p.primitives[0].positions.end());
-    }();
+    const CharacterPose unbulged = deformCharacterWithAmount(bind.character, 0, t, 0.0f, pool);
+    const std::vector<double> skinning_only(unbulged.primitives[0].positions.begin(),
+                                            unbulged.primitives[0].positions.end());
     for (std::size_t i = 0; i < viewer.size(); ++i) {
       ASSERT_NEAR(ours.primitives[0].positions[i], viewer[i], 1e-5) << "t=" << t << " i=" << i;
       largest_difference_from_skinning =
