@@ -10,33 +10,26 @@
 #include "bulgekit/project.h"
 #include "bulgekit/scene.h"
 #include "bulgekit/scene_render.h"
+#include "status.h"
 
 namespace bulgekit {
-
-namespace {
-
-Diagnostic error(std::string message) {
-  return {Severity::kError, 0, 0, 0, std::move(message), std::nullopt, std::nullopt};
-}
-
-}  // namespace
 
 DemoResult runDemo(const std::filesystem::path& dir) {
   DemoResult result;
   InitResult init = initProject(dir);
   if (!init.ok()) {
-    result.diagnostics.push_back(error(init.error->message));
+    result.diagnostics.push_back(errorDiagnostic(init.error->message));
     return result;
   }
   result.project = init.project.root;
   LoadResult load = loadCatalogue(projectCatalogue(init.project));
   if (!load.ok()) {
-    result.diagnostics.push_back(error(load.error->message));
+    result.diagnostics.push_back(errorDiagnostic(load.error->message));
     return result;
   }
   const Catalogue& catalogue = load.read.catalogue;
   if (!findDefinition(catalogue, kDemoBicepsCode)) {
-    result.diagnostics.push_back(error(fmt::format(
+    result.diagnostics.push_back(errorDiagnostic(fmt::format(
         "{}: the project's catalogue has no bulge with code {} (\"Biceps\" in the default)",
         init.project.catalogue().string(), kDemoBicepsCode)));
     return result;
@@ -64,7 +57,7 @@ DemoResult runDemo(const std::filesystem::path& dir) {
   std::filesystem::create_directories(out, ec);
   if (ec) {
     result.diagnostics.push_back(
-        error(fmt::format("cannot create '{}': {}", out.string(), ec.message())));
+        errorDiagnostic(fmt::format("cannot create '{}': {}", out.string(), ec.message())));
     return result;
   }
 
@@ -116,7 +109,7 @@ DemoResult runDemo(const std::filesystem::path& dir) {
           result.plot.string(),
           std::string_view(reinterpret_cast<const char*>(plot.bytes.data()), plot.bytes.size()));
       !failure.empty()) {
-    result.diagnostics.push_back(error(failure));
+    result.diagnostics.push_back(errorDiagnostic(failure));
     return result;
   }
   result.written.push_back(result.plot);
@@ -136,7 +129,7 @@ DemoResult runDemo(const std::filesystem::path& dir) {
           result.render.string(),
           std::string_view(reinterpret_cast<const char*>(render.png.data()), render.png.size()));
       !failure.empty()) {
-    result.diagnostics.push_back(error(failure));
+    result.diagnostics.push_back(errorDiagnostic(failure));
     return result;
   }
   result.written.push_back(result.render);
@@ -144,7 +137,7 @@ DemoResult runDemo(const std::filesystem::path& dir) {
   SceneDocument baked = scene;
   // A second clip, for the example page that blends two (docs/runtime.md).
   if (addDemoArmWave(baked) < 0) {
-    result.diagnostics.push_back(error("the demo arm has no shoulder and elbow"));
+    result.diagnostics.push_back(errorDiagnostic("the demo arm has no shoulder and elbow"));
     return result;
   }
   BakeResult bake = bakeCharacter(baked, catalogue);

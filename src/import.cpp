@@ -28,12 +28,6 @@ namespace {
 
 constexpr std::uint64_t kMaxTextureBytes = 256ull << 20;
 
-Diagnostic error(std::string message) {
-  Diagnostic d;
-  d.message = std::move(message);
-  return d;
-}
-
 struct Bytes {
   std::vector<std::uint8_t> data;
   std::string error;
@@ -108,12 +102,12 @@ std::optional<Loaded> readWithAssimp(const std::filesystem::path& path,
                                      std::vector<Diagnostic>& diagnostics) {
   Bytes bytes = readRegular(path, kMaxImportBytes);
   if (!bytes.error.empty()) {
-    diagnostics.push_back(error(bytes.error));
+    diagnostics.push_back(errorDiagnostic(bytes.error));
     return std::nullopt;
   }
   if (bytes.data.empty()) {
     diagnostics.push_back(
-        error(fmt::format("cannot import '{}': the file is empty", path.string())));
+        errorDiagnostic(fmt::format("cannot import '{}': the file is empty", path.string())));
     return std::nullopt;
   }
   Loaded loaded;
@@ -130,7 +124,8 @@ std::optional<Loaded> readWithAssimp(const std::filesystem::path& path,
   if (loaded.scene == nullptr || loaded.scene->mRootNode == nullptr) {
     std::string why = loaded.importer->GetErrorString();
     if (why.empty()) why = "assimp found no scene in it";
-    diagnostics.push_back(error(fmt::format("cannot import '{}': {}", path.string(), why)));
+    diagnostics.push_back(
+        errorDiagnostic(fmt::format("cannot import '{}': {}", path.string(), why)));
     return std::nullopt;
   }
   return loaded;
@@ -250,13 +245,13 @@ ImportResult importModel(const std::filesystem::path& path, const std::filesyste
                          const ImportOptions& options) {
   ImportResult result;
   if (options.max_influences != 4 && options.max_influences != 8) {
-    result.diagnostics.push_back(error(
+    result.diagnostics.push_back(errorDiagnostic(
         fmt::format("cannot import '{}': {} influences per vertex asked for; glTF keeps 4 or 8",
                     path.string(), options.max_influences)));
     return result;
   }
   if (options.scale && !(std::isfinite(*options.scale) && *options.scale > 0)) {
-    result.diagnostics.push_back(error(fmt::format(
+    result.diagnostics.push_back(errorDiagnostic(fmt::format(
         "cannot import '{}': scale {} is not a positive number", path.string(), *options.scale)));
     return result;
   }

@@ -113,13 +113,6 @@ std::optional<std::string> readBytes(const fs::path& path) {
   return posix::readRegularFile(path, posix::kMaxFileBytes).contents;
 }
 
-Diagnostic sceneError(std::string message) {
-  Diagnostic diagnostic;
-  diagnostic.severity = Severity::kError;
-  diagnostic.message = std::move(message);
-  return diagnostic;
-}
-
 // Every joint whose code the remap changes, each named once (a node may be a
 // joint of several skins), with the attributes it holds now.
 std::vector<std::pair<std::string, BulgeAttributes>> jointsToRemap(
@@ -173,7 +166,7 @@ FullPlan makePlan(const fs::path& from_dir, const fs::path& to_dir,
   std::error_code ec;
   if (!fs::is_directory(from_dir, ec)) {
     full.plan.diagnostics.push_back(
-        sceneError(fmt::format("'{}' is not a folder of scenes", from_dir.string())));
+        errorDiagnostic(fmt::format("'{}' is not a folder of scenes", from_dir.string())));
     return full;
   }
   for (const fs::path& file : sceneFiles(from_dir)) {
@@ -201,7 +194,7 @@ FullPlan makePlan(const fs::path& from_dir, const fs::path& to_dir,
         full.plan.identical.push_back(scene.item.to);
         continue;
       }
-      full.plan.diagnostics.push_back(sceneError(fmt::format(
+      full.plan.diagnostics.push_back(errorDiagnostic(fmt::format(
           "'{}' already exists and differs from '{}'; it is never overwritten: rename one of them",
           scene.item.to.string(), file.string())));
       continue;
@@ -303,7 +296,7 @@ SceneCopyResult copyScenes(const fs::path& from_dir, const fs::path& to_dir,
   std::error_code ec;
   fs::create_directories(to_dir, ec);
   if (ec) {
-    result.diagnostics.push_back(sceneError(
+    result.diagnostics.push_back(errorDiagnostic(
         fmt::format("cannot create the folder '{}': {}", to_dir.string(), ec.message())));
     return result;
   }

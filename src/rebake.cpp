@@ -22,10 +22,6 @@ namespace bulgekit {
 
 namespace {
 
-Diagnostic error(std::string message) {
-  return {Severity::kError, 0, 0, 0, std::move(message), {}, {}};
-}
-
 // A number as the options of `bulge bake` spell it.
 std::string optionText(double tolerance, double fps, bool quantize) {
   std::string text =
@@ -43,7 +39,7 @@ LoadedCatalogue loadProjectCatalogue(const std::filesystem::path& root) {
   LoadedCatalogue out;
   const LoadResult load = loadCatalogue(projectCatalogue(Project{root}));
   if (load.error) {
-    out.error = error(load.error->message);
+    out.error = errorDiagnostic(load.error->message);
     return out;
   }
   out.catalogue = load.read.catalogue;
@@ -185,7 +181,7 @@ StaleScan findBakes(const std::vector<std::filesystem::path>& projects,
   for (const std::filesystem::path& dir : projects) {
     const ProjectLookup lookup = findProject(ProjectQuery{.project_dir = dir});
     if (!lookup.project) {
-      scan.diagnostics.push_back(error(lookup.error));
+      scan.diagnostics.push_back(errorDiagnostic(lookup.error));
       continue;
     }
     const std::filesystem::path root = lookup.project->root;
@@ -200,7 +196,7 @@ StaleScan findBakes(const std::vector<std::filesystem::path>& projects,
       std::optional<std::filesystem::path> output =
           outputFor(root, scene, settings.output_pattern, &pattern_error);
       if (!output) {
-        scan.diagnostics.push_back(error(pattern_error));
+        scan.diagnostics.push_back(errorDiagnostic(pattern_error));
         return scan;
       }
       BakeTarget target{root, scene, *output, {}};
@@ -220,7 +216,7 @@ StaleScan findBakes(const std::vector<std::filesystem::path>& projects,
       scenes += (scenes.empty() ? "" : " and ") + quotePath(scan.targets[i].scene);
       clash[i] = true;
     }
-    scan.diagnostics.push_back(error(fmt::format(
+    scan.diagnostics.push_back(errorDiagnostic(fmt::format(
         "{} would both be baked to {}; give an output pattern that tells them apart, e.g. "
         "--output-pattern '{{project}}/out/{{name}}_bulged.glb' with scenes of different names",
         scenes, quotePath(output))));
@@ -259,7 +255,7 @@ TargetBake bakeTarget(const BakeTarget& target, const Catalogue& catalogue,
   std::error_code ec;
   std::filesystem::create_directories(target.output.parent_path(), ec);
   if (ec) {
-    result.diagnostics.push_back(error(fmt::format(
+    result.diagnostics.push_back(errorDiagnostic(fmt::format(
         "cannot make the folder {}: {}", quotePath(target.output.parent_path()), ec.message())));
     return result;
   }

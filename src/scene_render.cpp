@@ -7,15 +7,10 @@
 
 #include "bulgekit/character.h"
 #include "bulgekit/thread_pool.h"
+#include "status.h"
 
 namespace bulgekit {
 namespace {
-
-Diagnostic error(const std::string& message) {
-  Diagnostic diagnostic;
-  diagnostic.message = message;
-  return diagnostic;
-}
 
 // The meshes of a scene merged into one triangle list in scene space.
 struct MergedMesh {
@@ -99,19 +94,19 @@ SceneRenderResult renderScene(const SceneDocument& document, const Catalogue& ca
   const std::vector<SkinnedPrimitive>& primitives = skinnedPrimitives(document);
   if (primitives.empty()) {
     result.diagnostics.push_back(
-        error(scene + ": the scene has no skinned triangle mesh to render"));
+        errorDiagnostic(scene + ": the scene has no skinned triangle mesh to render"));
     return result;
   }
   const std::vector<AnimationInfo> clips = animations(document);
   int animation = options.animation.value_or(clips.empty() ? -1 : 0);
   if (animation < -1 || animation >= static_cast<int>(clips.size())) {
-    result.diagnostics.push_back(error(scene + ": there is no animation " +
-                                       std::to_string(animation) + " (the scene has " +
-                                       std::to_string(clips.size()) + ")"));
+    result.diagnostics.push_back(errorDiagnostic(scene + ": there is no animation " +
+                                                 std::to_string(animation) + " (the scene has " +
+                                                 std::to_string(clips.size()) + ")"));
     return result;
   }
   if (!std::isfinite(options.time)) {
-    result.diagnostics.push_back(error(scene + ": the time is not a finite number"));
+    result.diagnostics.push_back(errorDiagnostic(scene + ": the time is not a finite number"));
     return result;
   }
 
