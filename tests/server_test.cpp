@@ -5,11 +5,15 @@
 // library would refuse or fix up.
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <signal.h>
 #include <sys/socket.h>
 #include <sys/time.h>
+#include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -69,9 +73,13 @@ Reply rawExchange(int port, const std::string& raw, int timeout_seconds = 20) {
     ::close(fd);
     return reply;
   }
+  // With a time-out set on the socket, a send() or recv() of a process that is
+  // stopped and continued (SIGSTOP, SIGCONT: a loaded machine pausing this one)
+  // fails with EINTR, which is no answer from the server: it is tried again.
   std::size_t sent = 0;
   while (sent < raw.size()) {
     const ssize_t n = ::send(fd, raw.data() + sent, raw.size() - sent, MSG_NOSIGNAL);
+    if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;  // the server may refuse early (413) and close: read its reply anyway
     sent += static_cast<std::size_t>(n);
   }
@@ -81,6 +89,7 @@ Reply rawExchange(int port, const std::string& raw, int timeout_seconds = 20) {
   char buffer[65536];
   for (;;) {
     const ssize_t n = ::recv(fd, buffer, sizeof buffer, 0);
+    if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;
     data.append(buffer, static_cast<std::size_t>(n));
     const std::size_t end = data.find("\r\n\r\n");
@@ -531,6 +540,34 @@ TEST_F(ServerTest, OversizedBodiesGet413) {
                              "\r\nContent-Type: application/json\r\nContent-Length: "
                              "999999999999\r\n\r\n{}");
   EXPECT_EQ(lying.status, 413);
+  EXPECT_TRUE(alive());
+}
+
+// A loaded machine may stop this process and continue it (SIGSTOP, then
+// SIGCONT) while a client waits for its reply; the client must go on waiting.
+// OversizedBodiesGet413 once saw no reply so: rawExchange took the EINTR of
+// its recv() for the server closing.
+TEST_F(ServerTest, AClientStoppedAndContinuedStillGetsItsReply) {
+  const pid_t parent = ::getpid();
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    // Only async-signal-safe calls in the child of a threaded process.
+    timespec pause{1, 0};
+    ::nanosleep(&pause, nullptr);
+    ::kill(parent, SIGSTOP);
+    pause = {0, 200'000'000};
+    ::nanosleep(&pause, nullptr);
+    ::kill(parent, SIGCONT);
+    ::_exit(0);
+  }
+  // A head without its blank line: the gate answers 408 at its 5 s deadline,
+  // long after the stop and the continue.
+  const Reply reply = rawExchange(
+      port_, "GET /api/version HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port_) + "\r\n");
+  int child_status = 0;
+  ASSERT_EQ(::waitpid(child, &child_status, 0), child);
+  EXPECT_EQ(reply.status, 408) << reply.body;
   EXPECT_TRUE(alive());
 }
 
