@@ -28,7 +28,10 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-enum class Phase { kIdle, kHead, kBody };
+// kLinger: a refused body's reply is written and the write side shut; what
+// the client still sends is read and dropped until it closes or the linger
+// deadline passes, so that it reads its reply before the connection resets.
+enum class Phase { kIdle, kHead, kBody, kLinger };
 enum class Progress { kWait, kDispatch, kHeadTooLarge };
 
 constexpr std::size_t kChunk = 16 * 1024;
@@ -148,6 +151,7 @@ struct GatedServer::Connection {
   std::string buffer;   // bytes read and not yet taken by httplib
   std::size_t request_end = 0;  // in kBody: the buffer size at which the request is complete
   Phase phase = Phase::kIdle;
+  bool body_over_limit = false;  // its Content-Length is over max_body_bytes: never read
   Clock::time_point deadline;
   Clock::time_point since;  // when the connection began to wait: the eviction order
   std::size_t requests = 0;
@@ -178,14 +182,16 @@ namespace {
 // socket, with total deadlines for the rest of the request and for the reply.
 class GateStream final : public httplib::Stream {
  public:
-  GateStream(std::string& buffer, int fd, const GateLimits& limits)
+  // With `buffered_only`, the stream ends where the gate's bytes end.
+  GateStream(std::string& buffer, int fd, const GateLimits& limits, bool buffered_only)
       : buffer_(buffer),
         fd_(fd),
         limits_(limits),
+        buffered_only_(buffered_only),
         read_deadline_(Clock::now() + limits.body_timeout) {}
 
   bool is_readable() const override {
-    return offset_ < buffer_.size() || waitFor(fd_, POLLIN, read_deadline_);
+    return offset_ < buffer_.size() || (!buffered_only_ && waitFor(fd_, POLLIN, read_deadline_));
   }
 
   bool is_writable() const override {
@@ -195,6 +201,7 @@ class GateStream final : public httplib::Stream {
 
   ssize_t read(char* ptr, std::size_t size) override {
     if (offset_ == buffer_.size()) {
+      if (buffered_only_) return 0;
       buffer_.clear();
       offset_ = 0;
       char chunk[kChunk];
@@ -262,11 +269,31 @@ class GateStream final : public httplib::Stream {
   std::string& buffer_;
   int fd_;
   const GateLimits& limits_;
+  bool buffered_only_;
   std::size_t offset_ = 0;
   Clock::time_point read_deadline_;
   bool write_started_ = false;
   Clock::time_point write_deadline_;
 };
+
+// A connection that may be closed without a word: no request under way, or
+// its reply already sent.
+bool quiet(const GatedServer::Connection& c) {
+  return c.phase == Phase::kIdle || c.phase == Phase::kLinger;
+}
+
+// Reads and drops what a lingering connection's client still sends, a few
+// chunks a turn so that a fast sender cannot hold the gate thread. False once
+// the client has closed or the socket failed: nothing is left to wait for.
+bool drain(int fd) {
+  char chunk[kChunk];
+  for (int i = 0; i < 4; ++i) {
+    const ssize_t n = ::recv(fd, chunk, sizeof chunk, 0);
+    if (n > 0 || (n < 0 && errno == EINTR)) continue;
+    return n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK);
+  }
+  return true;
+}
 
 // Where a waiting connection stands once its buffer has grown.
 Progress progress(GatedServer::Connection& c, const GateLimits& limits, Clock::time_point now) {
@@ -289,8 +316,14 @@ Progress progress(GatedServer::Connection& c, const GateLimits& limits, Clock::t
     if (head_end > limits.max_head_bytes) return Progress::kHeadTooLarge;
     const HeadFacts facts = headFacts(text.substr(0, head_end));
     const std::uint64_t length = facts.content_length.value_or(0);
-    // httplib answers a body over the limit with 413 without reading it.
-    if (facts.hand_over_now || length > limits.max_body_bytes) return Progress::kDispatch;
+    if (facts.hand_over_now) return Progress::kDispatch;
+    // httplib answers 413, at once: its worker reads no byte of the body from
+    // the socket (GateStream's buffered_only), since httplib 0.11 would read
+    // and drop as many as the Content-Length claims, until the body deadline.
+    if (length > limits.max_body_bytes) {
+      c.body_over_limit = true;
+      return Progress::kDispatch;
+    }
     c.phase = Phase::kBody;
     c.request_end = head_end + static_cast<std::size_t>(length);
     c.deadline = now + limits.body_timeout;
@@ -323,17 +356,28 @@ void GatedServer::shutDown() {
 }
 
 void GatedServer::work(std::unique_ptr<Connection> connection) {
-  GateStream stream(connection->buffer, connection->fd, limits_);
+  const bool refused = connection->body_over_limit;
+  GateStream stream(connection->buffer, connection->fd, limits_, refused);
   ++connection->requests;
-  const bool last = stopping_ || connection->requests >= limits_.max_requests_per_connection;
+  // The unread body of a refused request would be taken for the next request:
+  // its reply says Connection: close.
+  const bool last =
+      refused || stopping_ || connection->requests >= limits_.max_requests_per_connection;
   bool closed = false;
   const bool ok = process_request(stream, last, closed, nullptr);
   stream.keepRest();
-  if (!ok || closed || last || stopping_) {
+  if (ok && refused && !stopping_) {
+    // Closing now, with the body still arriving, would reset the connection,
+    // and a reset can destroy the reply before the client reads it.
+    ::shutdown(connection->fd, SHUT_WR);
+    connection->phase = Phase::kLinger;
+    connection->buffer.clear();
+  } else if (!ok || closed || last || stopping_) {
     returns_->release(std::move(connection));
     return;
+  } else {
+    connection->phase = Phase::kIdle;
   }
-  connection->phase = Phase::kIdle;
   connection->request_end = 0;
   {
     std::lock_guard lock(returns_->mutex);
@@ -379,13 +423,13 @@ bool GatedServer::serve() {
           victim = &c;
           continue;
         }
-        const bool idle = c->phase == Phase::kIdle;
-        const bool victim_idle = (*victim)->phase == Phase::kIdle;
+        const bool idle = quiet(*c);
+        const bool victim_idle = quiet(**victim);
         if ((idle && !victim_idle) || (idle == victim_idle && c->since < (*victim)->since))
           victim = &c;
       }
       if (!victim) return false;
-      const bool idle = (*victim)->phase == Phase::kIdle;
+      const bool idle = quiet(**victim);
       drop(*victim, idle ? 0 : 503, "Service Unavailable",
            "too many connections: this one was the slowest");
       return true;
@@ -447,7 +491,8 @@ bool GatedServer::serve() {
         std::lock_guard lock(shared.mutex);
         for (auto& c : shared.connections) {
           c->since = now;
-          c->deadline = now + limits_.idle_timeout;
+          c->deadline =
+              now + (c->phase == Phase::kLinger ? limits_.linger_timeout : limits_.idle_timeout);
           waiting.push_back(std::move(c));
         }
         shared.connections.clear();
@@ -457,7 +502,7 @@ bool GatedServer::serve() {
         if (c && c->phase == Phase::kIdle && !c->buffer.empty()) handle(c, now);
         if (!c) continue;
         if (c->deadline <= now) {
-          if (c->phase == Phase::kIdle) {
+          if (quiet(*c)) {
             drop(c, 0, "", "");
           } else {
             drop(c, 408, "Request Timeout",
@@ -488,6 +533,10 @@ bool GatedServer::serve() {
         std::unique_ptr<Connection>& c = waiting[i];
         bool gone = false;
         char chunk[kChunk];
+        if (c->phase == Phase::kLinger) {
+          if (!drain(c->fd)) drop(c, 0, "", "");
+          continue;
+        }
         while (c) {
           // Read only what the request can hold, so a flood stays in the kernel's buffer.
           const std::size_t want =

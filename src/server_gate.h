@@ -35,6 +35,11 @@ struct GateLimits {
   std::chrono::milliseconds body_timeout{10000};
   // Writing one reply, from its first byte to its last.
   std::chrono::milliseconds write_timeout{10000};
+  // After a 413 for a body declared over max_body_bytes (answered at once, the
+  // body unread, the connection closing): how long the gate reads and drops
+  // what the client still sends before it closes, so that a client busy
+  // sending is not reset before it reads its 413.
+  std::chrono::milliseconds linger_timeout{2000};
   std::size_t max_head_bytes = 64 * 1024;  // a longer head gets 431
   std::size_t max_body_bytes = 1024 * 1024;
   std::size_t workers = 16;

@@ -50,6 +50,7 @@ struct Reply {
   int status = 0;                              // 0: no reply (connection refused or closed)
   std::map<std::string, std::string> headers;  // lower-case names
   std::string body;
+  std::size_t sent = 0;  // bytes of the request the server's side took before any reset
   [[nodiscard]] json js() const { return json::parse(body, nullptr, false); }
   [[nodiscard]] std::string header(const std::string& name) const {
     const auto it = headers.find(name);
@@ -83,6 +84,7 @@ Reply rawExchange(int port, const std::string& raw, int timeout_seconds = 20) {
     if (n <= 0) break;  // the server may refuse early (413) and close: read its reply anyway
     sent += static_cast<std::size_t>(n);
   }
+  reply.sent = sent;
   // No half-close: httplib takes a peer that shut its side for gone and does
   // not answer. The reply ends at its Content-Length, or when the server closes.
   std::string data;
@@ -540,6 +542,30 @@ TEST_F(ServerTest, OversizedBodiesGet413) {
                              "\r\nContent-Type: application/json\r\nContent-Length: "
                              "999999999999\r\n\r\n{}");
   EXPECT_EQ(lying.status, 413);
+  EXPECT_TRUE(alive());
+}
+
+// A body declared over the limit is refused from the head alone: the 413
+// comes at once, not at the body deadline (10 s, longer than this client
+// waits), and closes the connection, whose unread body would otherwise be
+// taken for the next request. A client still sending its body reads its 413,
+// and is not reset while it sends: the gate reads and drops the rest.
+TEST_F(ServerTest, ABodyDeclaredOverTheLimitIsRefusedAtOnce) {
+  const std::string head = "POST /api/check HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port_) +
+                           "\r\nAuthorization: Bearer " + kToken +
+                           "\r\nContent-Type: application/json\r\nContent-Length: ";
+  const Reply lying = rawExchange(port_, head + "999999999999\r\n\r\n{}", 5);
+  EXPECT_EQ(lying.status, 413);
+  EXPECT_EQ(lying.header("connection"), "close");
+  EXPECT_NE(lying.body.find("larger than"), std::string::npos) << lying.body;
+  // More than the kernel's buffers on both sides hold, so that closing at once
+  // would reset the client while it is still sending.
+  const std::string body(32 * kMaxRequestBody, 'x');
+  const std::string raw = head + std::to_string(body.size()) + "\r\n\r\n" + body;
+  const Reply sending = rawExchange(port_, raw, 5);
+  EXPECT_EQ(sending.status, 413);
+  EXPECT_EQ(sending.header("connection"), "close");
+  EXPECT_EQ(sending.sent, raw.size());
   EXPECT_TRUE(alive());
 }
 
