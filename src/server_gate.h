@@ -38,8 +38,8 @@ struct GateLimits {
   // After a 413 for a body declared over max_body_bytes (answered at once, the
   // body unread, the connection closing): how long the gate reads and drops
   // what the client still sends before it closes, so that a client busy
-  // sending is not reset before it reads its 413.
-  std::chrono::milliseconds linger_timeout{2000};
+  // sending is not reset before it reads its 413. As long as a body may take.
+  std::chrono::milliseconds linger_timeout{10000};
   std::size_t max_head_bytes = 64 * 1024;  // a longer head gets 431
   std::size_t max_body_bytes = 1024 * 1024;
   std::size_t workers = 16;

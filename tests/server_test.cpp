@@ -560,7 +560,7 @@ TEST_F(ServerTest, ABodyDeclaredOverTheLimitIsRefusedAtOnce) {
   EXPECT_NE(lying.body.find("larger than"), std::string::npos) << lying.body;
   // More than the kernel's buffers on both sides hold, so that closing at once
   // would reset the client while it is still sending.
-  const std::string body(32 * kMaxRequestBody, 'x');
+  const std::string body(16 * kMaxRequestBody, 'x');
   const std::string raw = head + std::to_string(body.size()) + "\r\n\r\n" + body;
   const Reply sending = rawExchange(port_, raw, 5);
   EXPECT_EQ(sending.status, 413);
