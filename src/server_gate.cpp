@@ -32,7 +32,7 @@ namespace {
 // the client still sends is read and dropped until it closes or the linger
 // deadline passes, so that it reads its reply before the connection resets.
 enum class Phase { kIdle, kHead, kBody, kLinger };
-enum class Progress { kWait, kDispatch, kHeadTooLarge };
+enum class Progress { kWait, kDispatch, kHeadTooLarge, kLengthRequired };
 
 constexpr std::size_t kChunk = 16 * 1024;
 
@@ -108,12 +108,13 @@ std::string_view trimmed(std::string_view text) {
   return text;
 }
 
-// What the gate needs of a request head: how long its body is, or that
-// httplib must read the body itself (chunked, 100-continue, a length it
-// refuses or cannot make out).
+// What the gate needs of a request head: how long its body is, that httplib
+// must read the body itself (100-continue, a length it refuses or cannot make
+// out), or that the body has no length stated (Transfer-Encoding).
 struct HeadFacts {
   std::optional<std::uint64_t> content_length;  // nullopt: no Content-Length header
   bool hand_over_now = false;
+  bool transfer_encoding = false;
 };
 
 HeadFacts headFacts(std::string_view head) {
@@ -128,7 +129,9 @@ HeadFacts headFacts(std::string_view head) {
     if (colon == std::string_view::npos) continue;
     const std::string_view name = trimmed(line.substr(0, colon));
     const std::string_view value = trimmed(line.substr(colon + 1));
-    if (equalsIgnoringCase(name, "Transfer-Encoding") || equalsIgnoringCase(name, "Expect")) {
+    if (equalsIgnoringCase(name, "Transfer-Encoding")) {
+      facts.transfer_encoding = true;
+    } else if (equalsIgnoringCase(name, "Expect")) {
       facts.hand_over_now = true;
     } else if (equalsIgnoringCase(name, "Content-Length")) {
       std::uint64_t length = 0;
@@ -282,6 +285,16 @@ bool quiet(const GatedServer::Connection& c) {
   return c.phase == Phase::kIdle || c.phase == Phase::kLinger;
 }
 
+// After a refusal whose body is not read: the reply is sent, the write side
+// shut, and what the client still sends is read and dropped until `deadline`.
+void startLinger(GatedServer::Connection& c, Clock::time_point deadline) {
+  ::shutdown(c.fd, SHUT_WR);
+  c.phase = Phase::kLinger;
+  c.buffer.clear();
+  c.request_end = 0;
+  c.deadline = deadline;
+}
+
 // Reads and drops what a lingering connection's client still sends, a few
 // chunks a turn so that a fast sender cannot hold the gate thread. False once
 // the client has closed or the socket failed: nothing is left to wait for.
@@ -315,6 +328,9 @@ Progress progress(GatedServer::Connection& c, const GateLimits& limits, Clock::t
     }
     if (head_end > limits.max_head_bytes) return Progress::kHeadTooLarge;
     const HeadFacts facts = headFacts(text.substr(0, head_end));
+    // httplib 0.11 reads a chunked body whole, with no size limit, into memory
+    // (docs/serve.md, "Limits"): such a body is never read.
+    if (facts.transfer_encoding) return Progress::kLengthRequired;
     const std::uint64_t length = facts.content_length.value_or(0);
     if (facts.hand_over_now) return Progress::kDispatch;
     // httplib answers 413, at once: its worker reads no byte of the body from
@@ -368,10 +384,9 @@ void GatedServer::work(std::unique_ptr<Connection> connection) {
   stream.keepRest();
   if (ok && refused && !stopping_) {
     // Closing now, with the body still arriving, would reset the connection,
-    // and a reset can destroy the reply before the client reads it.
-    ::shutdown(connection->fd, SHUT_WR);
-    connection->phase = Phase::kLinger;
-    connection->buffer.clear();
+    // and a reset can destroy the reply before the client reads it. The gate
+    // sets the linger deadline when it takes the connection back.
+    startLinger(*connection, Clock::time_point{});
   } else if (!ok || closed || last || stopping_) {
     returns_->release(std::move(connection));
     return;
@@ -444,6 +459,11 @@ bool GatedServer::serve() {
         case Progress::kHeadTooLarge:
           drop(c, 431, "Request Header Fields Too Large",
                fmt::format("the request head is longer than {} bytes", limits_.max_head_bytes));
+          break;
+        case Progress::kLengthRequired:
+          sendCanned(c->fd, 411, "Length Required",
+                     "a request body must state its Content-Length; a chunked one is refused");
+          startLinger(*c, now + limits_.linger_timeout);
           break;
       }
     };
@@ -547,6 +567,7 @@ bool GatedServer::serve() {
           if (n > 0) {
             c->buffer.append(chunk, static_cast<std::size_t>(n));
             handle(c, now);
+            if (c && c->phase == Phase::kLinger) break;  // refused: drained from the next turn
             continue;
           }
           if (n < 0 && errno == EINTR) continue;

@@ -569,6 +569,27 @@ TEST_F(ServerTest, ABodyDeclaredOverTheLimitIsRefusedAtOnce) {
   EXPECT_TRUE(alive());
 }
 
+// A chunked body has no length to check before it is read, and httplib would
+// read it whole (docs/serve.md, "A body must state its length"): 411, before
+// any of it is read, and the client is not reset while it still sends.
+TEST_F(ServerTest, AChunkedBodyIsRefusedUnread) {
+  const std::string head =
+      "POST /api/check HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port_) +
+      "\r\nAuthorization: Bearer " + kToken +
+      "\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n";
+  // 16 MB in chunks of 0x10000 bytes: more than the kernel's buffers hold.
+  const std::string chunk = "10000\r\n" + std::string(0x10000, 'x') + "\r\n";
+  std::string raw = head;
+  for (int i = 0; i < 256; ++i) raw += chunk;
+  raw += "0\r\n\r\n";
+  const Reply refused = rawExchange(port_, raw, 5);
+  EXPECT_EQ(refused.status, 411) << refused.body;
+  EXPECT_EQ(refused.header("connection"), "close");
+  EXPECT_NE(refused.body.find("Content-Length"), std::string::npos) << refused.body;
+  EXPECT_EQ(refused.sent, raw.size());
+  EXPECT_TRUE(alive());
+}
+
 // A loaded machine may stop this process and continue it (SIGSTOP, then
 // SIGCONT) while a client waits for its reply; the client must go on waiting.
 // OversizedBodiesGet413 once saw no reply so: rawExchange took the EINTR of
