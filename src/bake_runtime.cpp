@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "scene_impl.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -84,11 +85,11 @@ RuntimeTarget runtimeTarget(const SceneDocument& document, const Catalogue& cata
   return out;
 }
 
-std::optional<Diagnostic> writeRuntimeRecord(SceneDocument& document, int mesh,
-                                             std::span<const RuntimeTarget> targets) {
+Status writeRuntimeRecord(SceneDocument& document, int mesh,
+                          std::span<const RuntimeTarget> targets) {
   auto& impl = SceneAccess::get(document);
   if (mesh < 0 || static_cast<std::size_t>(mesh) >= impl.model.meshes.size())
-    return sceneError(impl, "mesh " + std::to_string(mesh) + " does not exist");
+    return errorStatus(sceneError(impl, "mesh " + std::to_string(mesh) + " does not exist"));
   Json extras = objectExtras(impl, "meshes", mesh);
   if (!extras.is_object()) extras = Json::object();
   Json record = Json::object();
@@ -102,7 +103,7 @@ std::optional<Diagnostic> writeRuntimeRecord(SceneDocument& document, int mesh,
   for (const RuntimeTarget& t : targets) record["targets"].push_back(targetJson(t));
   extras["bulgekit"] = std::move(record);
   setObjectExtras(impl, "meshes", mesh, extras);
-  return std::nullopt;
+  return {};
 }
 
 }  // namespace bulgekit

@@ -47,7 +47,7 @@ struct RuntimeTarget {
 // Sets `mesh.extras.bulgekit` of glTF mesh `mesh` to version 1 with `targets`
 // appended to the targets a record already there holds (other extras are kept).
 // An error names the mesh when it does not exist.
-[[nodiscard]] std::optional<Diagnostic> writeRuntimeRecord(SceneDocument& document, int mesh,
-                                                           std::span<const RuntimeTarget> targets);
+[[nodiscard]] Status writeRuntimeRecord(SceneDocument& document, int mesh,
+                                        std::span<const RuntimeTarget> targets);
 
 }  // namespace bulgekit

@@ -399,8 +399,9 @@ BakeResult bakeCharacter(SceneDocument& document, const Catalogue& catalogue,
     first_target.try_emplace(primitive.node, added.first_target);
   }
   for (const auto& [mesh, record] : runtime) {
-    if (std::optional<Diagnostic> failure = writeRuntimeRecord(baked, mesh, record)) {
-      result.diagnostics.push_back(*failure);
+    if (Status written = writeRuntimeRecord(baked, mesh, record); !written.ok()) {
+      result.diagnostics.insert(result.diagnostics.end(), written.diagnostics.begin(),
+                                written.diagnostics.end());
       return result;
     }
   }

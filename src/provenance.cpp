@@ -318,8 +318,7 @@ ProvenanceRead parseProvenanceJson(std::string_view text) {
   return withError(std::move(read), std::move(error));
 }
 
-static std::optional<Diagnostic> stampOnce(SceneDocument& document,
-                                           const BakeProvenance& provenance) {
+Status stampProvenance(SceneDocument& document, const BakeProvenance& provenance) {
   SceneImpl& impl = SceneAccess::get(document);
   Json record = Json::parse(provenanceToJson(provenance).dump());
   Json extras = Json::object();
@@ -330,9 +329,10 @@ static std::optional<Diagnostic> stampOnce(SceneDocument& document,
     extras = valueToJson(impl.model.asset.extras);
   }
   if (!extras.is_object()) {
-    return sceneError(impl,
-                      "asset.extras is not an object, so the bake's provenance cannot be added "
-                      "to it without losing it (docs/rebake.md)");
+    return errorStatus(
+        sceneError(impl,
+                   "asset.extras is not an object, so the bake's provenance cannot be added "
+                   "to it without losing it (docs/rebake.md)"));
   }
   extras["bulgekit"] = std::move(record);
   if (impl.source.is_object() && impl.source.contains("asset") &&
@@ -340,11 +340,7 @@ static std::optional<Diagnostic> stampOnce(SceneDocument& document,
     impl.source["asset"]["extras"] = extras;
   }
   impl.model.asset.extras = jsonToValue(extras);
-  return std::nullopt;
-}
-
-Status stampProvenance(SceneDocument& document, const BakeProvenance& provenance) {
-  return statusOf(stampOnce(document, provenance));
+  return {};
 }
 
 std::optional<std::string> gltfJsonText(const std::filesystem::path& path, std::string& error,

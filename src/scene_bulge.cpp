@@ -128,23 +128,23 @@ void refreshBulge(SceneImpl& impl, int node) {
 
 }  // namespace
 
-static std::optional<Diagnostic> assignOnce(SceneDocument& document, std::string_view joint_name,
-                                            const BulgeAttributes& attributes) {
+Status assignBulge(SceneDocument& document, std::string_view joint_name,
+                   const BulgeAttributes& attributes) {
   auto& impl = SceneAccess::get(document);
   try {
     const auto found = findJoint(impl, joint_name);
-    if (const auto* error = std::get_if<Diagnostic>(&found)) return *error;
+    if (const auto* error = std::get_if<Diagnostic>(&found)) return errorStatus(*error);
     const int node = std::get<int>(found);
     const std::string joint = "joint " + quoteValue(joint_name) + ": ";
     if (attributes.code < 0) {
-      return sceneError(impl, joint + "bulge code " + std::to_string(attributes.code) +
-                                  " is outside 0..2147483647");
+      return errorStatus(sceneError(impl, joint + "bulge code " + std::to_string(attributes.code) +
+                                              " is outside 0..2147483647"));
     }
     if (!std::isfinite(attributes.factor))
-      return sceneError(impl, joint + "the bulge factor must be a finite number");
+      return errorStatus(sceneError(impl, joint + "the bulge factor must be a finite number"));
     if (!std::isfinite(attributes.angle) || attributes.angle < 0) {
-      return sceneError(impl,
-                        joint + "the bulge angle must be a finite number of degrees, 0 or more");
+      return errorStatus(sceneError(
+          impl, joint + "the bulge angle must be a finite number of degrees, 0 or more"));
     }
     if (!attributes.driver.empty()) {
       bool found_driver = false;
@@ -155,8 +155,8 @@ static std::optional<Diagnostic> assignOnce(SceneDocument& document, std::string
         }
       }
       if (!found_driver) {
-        return sceneError(impl, joint + "driver " + quoteValue(attributes.driver) +
-                                    " is not a joint of the same skin");
+        return errorStatus(sceneError(impl, joint + "driver " + quoteValue(attributes.driver) +
+                                                " is not a joint of the same skin"));
       }
     }
     Json extras = objectExtras(impl, "nodes", node);
@@ -172,40 +172,32 @@ static std::optional<Diagnostic> assignOnce(SceneDocument& document, std::string
     }
     setObjectExtras(impl, "nodes", node, extras);
     refreshBulge(impl, node);
-    return std::nullopt;
+    return {};
   } catch (const std::exception& e) {
-    return sceneError(impl, std::string("internal error while assigning: ") + e.what());
-  }
-}
-
-Status assignBulge(SceneDocument& document, std::string_view joint_name,
-                   const BulgeAttributes& attributes) {
-  return statusOf(assignOnce(document, joint_name, attributes));
-}
-
-static std::optional<Diagnostic> unassignOnce(SceneDocument& document,
-                                              std::string_view joint_name) {
-  auto& impl = SceneAccess::get(document);
-  try {
-    const auto found = findJoint(impl, joint_name);
-    if (const auto* error = std::get_if<Diagnostic>(&found)) return *error;
-    const int node = std::get<int>(found);
-    Json extras = objectExtras(impl, "nodes", node);
-    if (!extras.is_object()) return std::nullopt;
-    bool changed = false;
-    for (const char* key : kBulgeKeys) changed = extras.erase(key) > 0 || changed;
-    if (!changed) return std::nullopt;
-    // Extras that only held the bulge go away with it rather than stay as {}.
-    setObjectExtras(impl, "nodes", node, extras.empty() ? Json() : extras);
-    refreshBulge(impl, node);
-    return std::nullopt;
-  } catch (const std::exception& e) {
-    return sceneError(impl, std::string("internal error while unassigning: ") + e.what());
+    return errorStatus(
+        sceneError(impl, std::string("internal error while assigning: ") + e.what()));
   }
 }
 
 Status unassignBulge(SceneDocument& document, std::string_view joint_name) {
-  return statusOf(unassignOnce(document, joint_name));
+  auto& impl = SceneAccess::get(document);
+  try {
+    const auto found = findJoint(impl, joint_name);
+    if (const auto* error = std::get_if<Diagnostic>(&found)) return errorStatus(*error);
+    const int node = std::get<int>(found);
+    Json extras = objectExtras(impl, "nodes", node);
+    if (!extras.is_object()) return {};
+    bool changed = false;
+    for (const char* key : kBulgeKeys) changed = extras.erase(key) > 0 || changed;
+    if (!changed) return {};
+    // Extras that only held the bulge go away with it rather than stay as {}.
+    setObjectExtras(impl, "nodes", node, extras.empty() ? Json() : extras);
+    refreshBulge(impl, node);
+    return {};
+  } catch (const std::exception& e) {
+    return errorStatus(
+        sceneError(impl, std::string("internal error while unassigning: ") + e.what()));
+  }
 }
 
 std::vector<BulgeReference> bulgeReferences(const SceneDocument& document) {

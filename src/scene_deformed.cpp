@@ -17,31 +17,33 @@ namespace bulgekit {
 
 namespace {
 
-std::optional<Diagnostic> checkDeformed(const SceneImpl& impl,
-                                        std::span<const DeformedPrimitive> deformed) {
+Status checkDeformed(const SceneImpl& impl, std::span<const DeformedPrimitive> deformed) {
   std::set<std::size_t> seen;
   for (const auto& d : deformed) {
     if (d.primitive >= impl.primitives.size()) {
-      return sceneError(impl, "deformed primitive " + std::to_string(d.primitive) +
-                                  " does not exist (the scene has " +
-                                  std::to_string(impl.primitives.size()) + " skinned primitives)");
+      return errorStatus(sceneError(impl, "deformed primitive " + std::to_string(d.primitive) +
+                                              " does not exist (the scene has " +
+                                              std::to_string(impl.primitives.size()) +
+                                              " skinned primitives)"));
     }
     const auto& p = impl.primitives[d.primitive];
     const std::size_t values = p.geometry.vertexCount() * 3;
     if (d.positions.size() != values) {
-      return sceneError(impl, p.name + ": " + std::to_string(d.positions.size()) +
-                                  " position values for " + std::to_string(values / 3) +
-                                  " vertices");
+      return errorStatus(sceneError(impl, p.name + ": " + std::to_string(d.positions.size()) +
+                                              " position values for " + std::to_string(values / 3) +
+                                              " vertices"));
     }
     if (!d.normals.empty() && d.normals.size() != values) {
-      return sceneError(impl, p.name + ": " + std::to_string(d.normals.size()) +
-                                  " normal values for " + std::to_string(values / 3) + " vertices");
+      return errorStatus(sceneError(impl, p.name + ": " + std::to_string(d.normals.size()) +
+                                              " normal values for " + std::to_string(values / 3) +
+                                              " vertices"));
     }
     if (!allFinite(d.positions) || !allFinite(d.normals))
-      return sceneError(impl, p.name + ": " + std::string(kNonFiniteResultMessage));
-    if (!seen.insert(d.primitive).second) return sceneError(impl, p.name + " is listed twice");
+      return errorStatus(sceneError(impl, p.name + ": " + std::string(kNonFiniteResultMessage)));
+    if (!seen.insert(d.primitive).second)
+      return errorStatus(sceneError(impl, p.name + " is listed twice"));
   }
-  return std::nullopt;
+  return {};
 }
 
 // The validator requires unit normals; blended normals are not.
@@ -67,13 +69,13 @@ void appendNumber(std::string& out, float v) {
 
 }  // namespace
 
-static std::optional<Diagnostic> replaceOnce(SceneDocument& document,
-                                             std::span<const DeformedPrimitive> deformed,
-                                             int animation, double time) {
+Status replaceWithDeformedMeshes(SceneDocument& document,
+                                 std::span<const DeformedPrimitive> deformed, int animation,
+                                 double time) {
   auto& impl = SceneAccess::get(document);
   auto& model = impl.model;
   try {
-    if (auto error = checkDeformed(impl, deformed)) return error;
+    if (Status checked = checkDeformed(impl, deformed); !checked.ok()) return checked;
     // Freeze the pose: every node animated by `animation` takes its value at
     // `time`, so that the scene, without animations, shows that pose.
     const auto nodes = evaluateNodes(impl, animation, time);
@@ -141,16 +143,11 @@ static std::optional<Diagnostic> replaceOnce(SceneDocument& document,
     }
     std::vector<Diagnostic> ignored;  // the same file was read before; only the list changes
     readScene(impl, ignored);
-    return std::nullopt;
+    return {};
   } catch (const std::exception& e) {
-    return sceneError(impl, std::string("internal error while replacing meshes: ") + e.what());
+    return errorStatus(
+        sceneError(impl, std::string("internal error while replacing meshes: ") + e.what()));
   }
-}
-
-Status replaceWithDeformedMeshes(SceneDocument& document,
-                                 std::span<const DeformedPrimitive> deformed, int animation,
-                                 double time) {
-  return statusOf(replaceOnce(document, deformed, animation, time));
 }
 
 std::vector<DeformedPrimitive> deformedInWorldSpace(const SceneDocument& document,
@@ -233,29 +230,18 @@ std::string formatObj(const SceneDocument& document, std::span<const DeformedPri
   return out;
 }
 
-static std::optional<Diagnostic> writeObjOnce(const SceneDocument& document,
-                                              std::span<const DeformedPrimitive> deformed,
-                                              const std::filesystem::path& path) {
-  const auto& impl = SceneAccess::get(document);
-  try {
-    if (auto error = checkDeformed(impl, deformed)) return error;
-    const std::string text = formatObj(document, deformed);
-    if (auto error = writeSceneBytes(path, text.data(), text.size())) {
-      Diagnostic d;
-      d.message = path.string() + ": " + *error;
-      return d;
-    }
-    return std::nullopt;
-  } catch (const std::exception& e) {
-    Diagnostic d;
-    d.message = path.string() + ": internal error while writing: " + e.what();
-    return d;
-  }
-}
-
 Status writeObj(const SceneDocument& document, std::span<const DeformedPrimitive> deformed,
                 const std::filesystem::path& path) {
-  return statusOf(writeObjOnce(document, deformed, path));
+  const auto& impl = SceneAccess::get(document);
+  try {
+    if (Status checked = checkDeformed(impl, deformed); !checked.ok()) return checked;
+    const std::string text = formatObj(document, deformed);
+    if (auto error = writeSceneBytes(path, text.data(), text.size()))
+      return errorStatus(path.string() + ": " + *error);
+    return {};
+  } catch (const std::exception& e) {
+    return errorStatus(path.string() + ": internal error while writing: " + e.what());
+  }
 }
 
 }  // namespace bulgekit

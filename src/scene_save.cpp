@@ -292,10 +292,8 @@ std::vector<std::uint8_t> glbContainer(const std::string& json,
   return out;
 }
 
-Diagnostic writeError(const std::filesystem::path& path, std::string message) {
-  Diagnostic d;
-  d.message = path.string() + ": " + std::move(message);
-  return d;
+Status writeError(const std::filesystem::path& path, std::string message) {
+  return errorStatus(path.string() + ": " + std::move(message));
 }
 
 std::optional<std::string> encodeBytes(const SceneImpl& impl, bool binary,
@@ -415,8 +413,7 @@ SceneBytes encodeScene(const SceneDocument& document, bool binary) {
   return result;
 }
 
-static std::optional<Diagnostic> saveOnce(const SceneDocument& document,
-                                          const std::filesystem::path& path) {
+Status saveScene(const SceneDocument& document, const std::filesystem::path& path) {
   const auto& impl = SceneAccess::get(document);
   try {
     std::string ext = path.extension().string();
@@ -430,14 +427,10 @@ static std::optional<Diagnostic> saveOnce(const SceneDocument& document,
       return writeError(path, *error);
     if (auto error = writeSceneBytes(path, bytes.data(), bytes.size()))
       return writeError(path, *error);
-    return std::nullopt;
+    return {};
   } catch (const std::exception& e) {
     return writeError(path, std::string("internal error while writing: ") + e.what());
   }
-}
-
-Status saveScene(const SceneDocument& document, const std::filesystem::path& path) {
-  return statusOf(saveOnce(document, path));
 }
 
 }  // namespace bulgekit

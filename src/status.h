@@ -1,7 +1,6 @@
 // src/status.h: building a Status (docs/house-style.md, "Results") inside the library.
 #pragma once
 
-#include <optional>
 #include <string>
 #include <utility>
 
@@ -22,11 +21,9 @@ namespace bulgekit {
   return Status{{errorDiagnostic(std::move(message), std::move(file))}};
 }
 
-// A Status holding `error` when there is one: for code that finds at most one.
-[[nodiscard]] inline Status statusOf(std::optional<Diagnostic> error) {
-  Status status;
-  if (error) status.diagnostics.push_back(std::move(*error));
-  return status;
+// A Status holding the one error `error`.
+[[nodiscard]] inline Status errorStatus(Diagnostic error) {
+  return Status{{std::move(error)}};
 }
 
 }  // namespace bulgekit
