@@ -145,8 +145,8 @@ void bindCatalogue(py::module_& m) {
   m.def(
       "save_catalogue_file",
       [](const std::filesystem::path& path, const Catalogue& catalogue) {
-        if (std::optional<std::string> error = checkCatalogue(catalogue)) {
-          raise(exceptions().catalogue_error, *error);
+        if (const Status broken = checkCatalogue(catalogue); !broken.ok()) {
+          raise(exceptions().catalogue_error, std::string(broken.message()));
         }
         const std::string error =
             writeFileAtomically(path.string(), writeCatalogue(catalogue), path.string() + ".bak");

@@ -7,6 +7,8 @@
 
 #include <fmt/format.h>
 
+#include "status.h"
+
 namespace bulgekit {
 
 namespace {
@@ -29,108 +31,116 @@ std::string showNumber(double value) {
 
 }  // namespace
 
-std::optional<std::string> checkName(std::string_view name) {
-  if (name.empty()) return "bulge name is empty; a name needs 1 to 255 characters";
+Status checkName(std::string_view name) {
+  if (name.empty()) return errorStatus("bulge name is empty; a name needs 1 to 255 characters");
   if (name.size() > kMaxNameLength) {
-    return fmt::format("bulge name is {} characters long; at most {} are allowed", name.size(),
-                       kMaxNameLength);
+    return errorStatus(fmt::format("bulge name is {} characters long; at most {} are allowed",
+                                   name.size(), kMaxNameLength));
   }
   for (char c : name) {
     const auto byte = static_cast<unsigned char>(c);
-    if (byte == '"') return "bulge name contains a double quote, which cannot be written";
+    if (byte == '"')
+      return errorStatus("bulge name contains a double quote, which cannot be written");
     if (byte < 32 || byte > 126) {
-      return fmt::format("bulge name contains {}; names use ASCII 32 to 126", describeByte(byte));
+      return errorStatus(
+          fmt::format("bulge name contains {}; names use ASCII 32 to 126", describeByte(byte)));
     }
   }
-  return std::nullopt;
+  return {};
 }
 
-std::optional<std::string> checkCode(std::int64_t code) {
+Status checkCode(std::int64_t code) {
   if (code < 0 || code > kMaxCode) {
-    return fmt::format("bulge code {} is out of range; a code is an integer from 0 to {}", code,
-                       kMaxCode);
+    return errorStatus(fmt::format(
+        "bulge code {} is out of range; a code is an integer from 0 to {}", code, kMaxCode));
   }
-  return std::nullopt;
+  return {};
 }
 
-std::optional<std::string> checkAngle(std::int64_t angle) {
+Status checkAngle(std::int64_t angle) {
   if (angle < 0 || angle > kMaxAngle) {
-    return fmt::format("angle {} is out of range; an angle is an integer from 0 to 360", angle);
+    return errorStatus(
+        fmt::format("angle {} is out of range; an angle is an integer from 0 to 360", angle));
   }
-  return std::nullopt;
+  return {};
 }
 
-std::optional<std::string> checkKeypointValue(double value) {
-  if (!std::isfinite(value)) return "keypoint value is not a finite number";
-  return std::nullopt;
+Status checkKeypointValue(double value) {
+  if (!std::isfinite(value)) return errorStatus("keypoint value is not a finite number");
+  return {};
 }
 
-std::optional<std::string> checkKeypointP(double p, std::optional<double> previous_p) {
+Status checkKeypointP(double p, std::optional<double> previous_p) {
   if (!(p >= 0.0 && p <= 1.0)) {
-    return fmt::format("keypoint p = {} is outside [0, 1] (0 is the joint, 1 the child joint)",
-                       showNumber(p));
+    return errorStatus(fmt::format(
+        "keypoint p = {} is outside [0, 1] (0 is the joint, 1 the child joint)", showNumber(p)));
   }
   if (previous_p && p < *previous_p) {
-    return fmt::format("keypoint p = {} is less than the p = {} before it; p must not decrease",
-                       showNumber(p), showNumber(*previous_p));
+    return errorStatus(
+        fmt::format("keypoint p = {} is less than the p = {} before it; p must not decrease",
+                    showNumber(p), showNumber(*previous_p)));
   }
-  return std::nullopt;
+  return {};
 }
 
-std::optional<std::string> checkSection(const Section& section) {
-  if (auto error = checkAngle(section.angle)) return error;
+Status checkSection(const Section& section) {
+  if (Status broken = checkAngle(section.angle); !broken.ok()) return broken;
   if (section.keypoints.size() < 2) {
-    return fmt::format("section at angle {} has {} keypoint{}; a section needs at least 2",
-                       section.angle, section.keypoints.size(),
-                       section.keypoints.size() == 1 ? "" : "s");
+    return errorStatus(fmt::format(
+        "section at angle {} has {} keypoint{}; a section needs at least 2", section.angle,
+        section.keypoints.size(), section.keypoints.size() == 1 ? "" : "s"));
   }
   std::optional<double> previous;
   for (const Keypoint& k : section.keypoints) {
     for (double value : {k.p, k.x, k.y}) {
-      if (auto error = checkKeypointValue(value)) return error;
+      if (Status broken = checkKeypointValue(value); !broken.ok()) return broken;
     }
-    if (auto error = checkKeypointP(k.p, previous)) return error;
+    if (Status broken = checkKeypointP(k.p, previous); !broken.ok()) return broken;
     previous = k.p;
   }
-  return std::nullopt;
+  return {};
 }
 
-std::optional<std::string> checkSectionAngle(int angle, const std::vector<int>& earlier) {
+Status checkSectionAngle(int angle, const std::vector<int>& earlier) {
   for (int seen : earlier) {
-    if (seen == angle) return fmt::format("angle {} appears twice in one bulge", angle);
+    if (seen == angle)
+      return errorStatus(fmt::format("angle {} appears twice in one bulge", angle));
     if ((seen == 0 && angle == 360) || (seen == 360 && angle == 0)) {
-      return "angles 0 and 360 name the same place around the bone; a bulge may hold only one";
+      return errorStatus(
+          "angles 0 and 360 name the same place around the bone; a bulge may hold only one");
     }
   }
-  return std::nullopt;
+  return {};
 }
 
-std::optional<std::string> checkDefinition(const Definition& definition) {
-  if (auto error = checkName(definition.name)) return error;
-  if (auto error = checkCode(definition.code)) return error;
+Status checkDefinition(const Definition& definition) {
+  if (Status broken = checkName(definition.name); !broken.ok()) return broken;
+  if (Status broken = checkCode(definition.code); !broken.ok()) return broken;
   if (definition.sections.empty()) {
-    return "bulge has no section; it needs at least one 'angle:' with two keypoints";
+    return errorStatus("bulge has no section; it needs at least one 'angle:' with two keypoints");
   }
   std::vector<int> angles;
   for (const Section& section : definition.sections) {
-    if (auto error = checkSection(section)) return error;
-    if (auto error = checkSectionAngle(section.angle, angles)) return error;
+    if (Status broken = checkSection(section); !broken.ok()) return broken;
+    if (Status broken = checkSectionAngle(section.angle, angles); !broken.ok()) return broken;
     angles.push_back(section.angle);
   }
-  return std::nullopt;
+  return {};
 }
 
-std::optional<std::string> checkCatalogue(const Catalogue& catalogue) {
+Status checkCatalogue(const Catalogue& catalogue) {
   std::set<std::int32_t> codes;
   for (const Definition& definition : catalogue.definitions) {
-    if (auto error = checkDefinition(definition)) {
-      return fmt::format("bulge \"{}\" (code {}): {}", definition.name, definition.code, *error);
+    if (const Status broken = checkDefinition(definition); !broken.ok()) {
+      return errorStatus(fmt::format("bulge \"{}\" (code {}): {}", definition.name, definition.code,
+                                     broken.message()));
     }
     if (!codes.insert(definition.code).second) {
-      return fmt::format("bulge code {} is used by more than one definition", definition.code);
+      return errorStatus(
+          fmt::format("bulge code {} is used by more than one definition", definition.code));
     }
   }
-  return std::nullopt;
+  return {};
 }
 
 const Definition* findDefinition(const Catalogue& catalogue, std::int32_t code) {

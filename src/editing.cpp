@@ -25,10 +25,14 @@ std::string describe(const Definition& definition) {
   return fmt::format("bulge \"{}\" (code {})", definition.name, definition.code);
 }
 
-EditReport failure(std::string message) {
+EditReport failure(Status status) {
   EditReport report;
-  report.diagnostics.push_back(errorDiagnostic(std::move(message)));
+  report.diagnostics = std::move(status.diagnostics);
   return report;
+}
+
+EditReport failure(std::string message) {
+  return failure(errorStatus(std::move(message)));
 }
 
 EditReport notFound(std::int32_t code) {
@@ -37,25 +41,25 @@ EditReport notFound(std::int32_t code) {
 
 // Codes are unique in a catalogue; naming the holder tells the user which one to pick instead.
 // A skipped definition holds its code too: once fixed, it would otherwise meet a second one.
-std::optional<std::string> codeInUse(const Catalogue& catalogue, std::int64_t code,
-                                     std::optional<std::size_t> except) {
+Status codeInUse(const Catalogue& catalogue, std::int64_t code, std::optional<std::size_t> except) {
   for (std::size_t i = 0; i < catalogue.definitions.size(); ++i) {
     if (except && i == *except) continue;
     const Definition& other = catalogue.definitions[i];
     if (other.code == code) {
-      return fmt::format("bulge code {} is already used by \"{}\"; codes are unique in a catalogue",
-                         code, other.name);
+      return errorStatus(
+          fmt::format("bulge code {} is already used by \"{}\"; codes are unique in a catalogue",
+                      code, other.name));
     }
   }
   if (const SkippedText* skipped = findSkipped(catalogue, code)) {
     const std::int64_t line = skipped->source ? skipped->source->line : skipped->reason.line;
-    return fmt::format(
+    return errorStatus(fmt::format(
         "bulge code {} is reserved by the definition{} at line {}, which could not be read ({}); "
         "fix or remove it first",
         code, skipped->reason.bulge ? fmt::format(" \"{}\"", *skipped->reason.bulge) : "", line,
-        skipped->reason.message);
+        skipped->reason.message));
   }
-  return std::nullopt;
+  return {};
 }
 
 std::vector<std::string> nameWarnings(const Catalogue& catalogue, std::string_view name,
@@ -77,7 +81,7 @@ std::vector<std::string> nameWarnings(const Catalogue& catalogue, std::string_vi
 // cannot leave half a change behind.
 EditReport commit(Catalogue& catalogue, Catalogue edited, std::int32_t code,
                   std::vector<std::string> warnings = {}) {
-  if (auto why = checkCatalogue(edited)) return failure(*why);
+  if (Status why = checkCatalogue(edited); !why.ok()) return failure(std::move(why));
   catalogue = std::move(edited);
   EditReport report;
   report.code = code;
@@ -93,8 +97,8 @@ struct SectionAt {
 
 SectionAt findSection(const Catalogue& catalogue, std::int32_t code, std::int64_t angle) {
   SectionAt at;
-  if (auto why = checkAngle(angle)) {
-    at.error = *why;
+  if (const Status why = checkAngle(angle); !why.ok()) {
+    at.error = std::string(why.message());
     return at;
   }
   const std::optional<std::size_t> index = indexOf(catalogue, code);
@@ -195,7 +199,7 @@ std::vector<Section> flatSections() {
 EditReport addDefinition(Catalogue& catalogue, std::string_view name,
                          std::optional<std::int64_t> code, std::optional<std::int32_t> like,
                          std::span<const std::int32_t> reserved) {
-  if (auto why = checkName(name)) return failure(*why);
+  if (Status why = checkName(name); !why.ok()) return failure(std::move(why));
   Definition definition;
   definition.name = std::string(name);
   if (like) {
@@ -215,8 +219,9 @@ EditReport appendDefinition(Catalogue& catalogue, Definition definition,
                             std::optional<std::int64_t> code,
                             std::span<const std::int32_t> reserved) {
   if (code) {
-    if (auto why = checkCode(*code)) return failure(*why);
-    if (auto why = codeInUse(catalogue, *code, std::nullopt)) return failure(*why);
+    if (Status why = checkCode(*code); !why.ok()) return failure(std::move(why));
+    if (Status why = codeInUse(catalogue, *code, std::nullopt); !why.ok())
+      return failure(std::move(why));
     definition.code = static_cast<std::int32_t>(*code);
   } else {
     const std::optional<std::int32_t> next = nextFreeCode(catalogue, reserved);
@@ -228,7 +233,8 @@ EditReport appendDefinition(Catalogue& catalogue, Definition definition,
 
 EditReport insertDefinition(Catalogue& catalogue, std::size_t index, Definition definition) {
   index = std::min(index, catalogue.definitions.size());
-  if (auto why = codeInUse(catalogue, definition.code, std::nullopt)) return failure(*why);
+  if (Status why = codeInUse(catalogue, definition.code, std::nullopt); !why.ok())
+    return failure(std::move(why));
   std::vector<std::string> warnings = nameWarnings(catalogue, definition.name, std::nullopt);
   const std::int32_t code = definition.code;
   // New to this file, whatever it was copied from: its span, if any, is another text's.
@@ -247,7 +253,7 @@ EditReport insertDefinition(Catalogue& catalogue, std::size_t index, Definition 
 EditReport renameDefinition(Catalogue& catalogue, std::int32_t code, std::string_view name) {
   const std::optional<std::size_t> index = indexOf(catalogue, code);
   if (!index) return notFound(code);
-  if (auto why = checkName(name)) return failure(*why);
+  if (Status why = checkName(name); !why.ok()) return failure(std::move(why));
   std::vector<std::string> warnings = nameWarnings(catalogue, name, index);
   Catalogue edited = catalogue;
   edited.definitions[*index].name = std::string(name);
@@ -257,8 +263,8 @@ EditReport renameDefinition(Catalogue& catalogue, std::int32_t code, std::string
 EditReport recodeDefinition(Catalogue& catalogue, std::int32_t code, std::int64_t new_code) {
   const std::optional<std::size_t> index = indexOf(catalogue, code);
   if (!index) return notFound(code);
-  if (auto why = checkCode(new_code)) return failure(*why);
-  if (auto why = codeInUse(catalogue, new_code, index)) return failure(*why);
+  if (Status why = checkCode(new_code); !why.ok()) return failure(std::move(why));
+  if (Status why = codeInUse(catalogue, new_code, index); !why.ok()) return failure(std::move(why));
   Catalogue edited = catalogue;
   edited.definitions[*index].code = static_cast<std::int32_t>(new_code);
   return commit(catalogue, std::move(edited), static_cast<std::int32_t>(new_code));
@@ -267,11 +273,12 @@ EditReport recodeDefinition(Catalogue& catalogue, std::int32_t code, std::int64_
 EditReport replaceDefinition(Catalogue& catalogue, std::int32_t code, Definition definition) {
   const std::optional<std::size_t> index = indexOf(catalogue, code);
   if (!index) return notFound(code);
-  if (auto why = checkDefinition(definition)) {
+  if (const Status why = checkDefinition(definition); !why.ok()) {
     return failure(
-        fmt::format("bulge \"{}\" (code {}): {}", definition.name, definition.code, *why));
+        fmt::format("bulge \"{}\" (code {}): {}", definition.name, definition.code, why.message()));
   }
-  if (auto why = codeInUse(catalogue, definition.code, index)) return failure(*why);
+  if (Status why = codeInUse(catalogue, definition.code, index); !why.ok())
+    return failure(std::move(why));
   std::vector<std::string> warnings = nameWarnings(catalogue, definition.name, index);
   const std::int32_t new_code = definition.code;
   Catalogue edited = catalogue;
@@ -283,7 +290,7 @@ EditReport replaceDefinition(Catalogue& catalogue, std::int32_t code, Definition
 
 EditReport setSection(Catalogue& catalogue, std::int32_t code, std::int64_t angle,
                       std::vector<Keypoint> keypoints) {
-  if (auto why = checkAngle(angle)) return failure(*why);
+  if (Status why = checkAngle(angle); !why.ok()) return failure(std::move(why));
   const std::optional<std::size_t> index = indexOf(catalogue, code);
   if (!index) return notFound(code);
   Catalogue edited = catalogue;

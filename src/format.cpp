@@ -241,8 +241,8 @@ class Reader {
       return fail({name_token.at, "bulge name has no closing double quote on its line"});
     }
     const std::string_view raw_name = name_token.text.substr(1, name_token.text.size() - 2);
-    if (auto error = checkName(raw_name))
-      return fail({nameFaultPlace(name_token, raw_name), *error});
+    if (const Status broken = checkName(raw_name); !broken.ok())
+      return fail({nameFaultPlace(name_token, raw_name), std::string(broken.message())});
     consume(name_token);
     name = std::string(raw_name);
     if (pos_ < text_.size() && !isSpace(text_[pos_])) {
@@ -260,7 +260,8 @@ class Reader {
     Place code_at;
     const std::optional<std::int64_t> wide_code = readInteger("code", code_at, fault);
     if (!wide_code) return fail(std::move(fault));
-    if (auto error = checkCode(*wide_code)) return fail({code_at, *error});
+    if (const Status broken = checkCode(*wide_code); !broken.ok())
+      return fail({code_at, std::string(broken.message())});
     code = static_cast<std::int32_t>(*wide_code);
     max_code_read_ = std::max(max_code_read_, *code);
 
@@ -283,9 +284,10 @@ class Reader {
       Place angle_at;
       const std::optional<std::int64_t> angle = readInteger("angle", angle_at, fault);
       if (!angle) return fail(std::move(fault));
-      if (auto error = checkAngle(*angle)) return fail({angle_at, *error});
-      if (auto error = checkSectionAngle(static_cast<int>(*angle), angles_))
-        return fail({angle_at, *error});
+      if (const Status broken = checkAngle(*angle); !broken.ok())
+        return fail({angle_at, std::string(broken.message())});
+      if (const Status broken = checkSectionAngle(static_cast<int>(*angle), angles_); !broken.ok())
+        return fail({angle_at, std::string(broken.message())});
       angles_.push_back(static_cast<int>(*angle));
 
       if (auto section_fault = readKeypoints(next)) return fail(std::move(*section_fault));
@@ -297,7 +299,8 @@ class Reader {
       section.angle = static_cast<int>(*angle);
       section.keypoints.assign(keypoints_.begin(), keypoints_.end());
       if (section.keypoints.size() < 2) {
-        if (auto error = checkSection(section)) return fail({angle_keyword_at, *error});
+        if (const Status broken = checkSection(section); !broken.ok())
+          return fail({angle_keyword_at, std::string(broken.message())});
       }
       sections_.push_back(std::move(section));
     }
@@ -346,7 +349,8 @@ class Reader {
           if (i == 0 && !pFollows(values[0], previous_p)) {
             const std::optional<double> before =
                 keypoints_.empty() ? std::nullopt : std::optional<double>(previous_p);
-            if (auto error = checkKeypointP(values[0], before)) return Fault{first_at, *error};
+            if (const Status broken = checkKeypointP(values[0], before); !broken.ok())
+              return Fault{first_at, std::string(broken.message())};
           }
           continue;
         }

@@ -129,9 +129,9 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   }
   const bool keep = outcome.action == EditOutcome::Action::kKeep;
   if (keep) edited = result.load.read.catalogue;
-  if (auto why = keep ? std::nullopt : checkCatalogue(edited)) {
+  if (const Status why = keep ? Status{} : checkCatalogue(edited); !why.ok()) {
     result.status = EditStatus::kInvalid;
-    result.message = *why;
+    result.message = why.message();
     return result;
   }
   // Only the definitions the edit changed are rewritten (docs/format.md, "Edits keep bytes").

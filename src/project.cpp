@@ -232,9 +232,10 @@ SaveResult saveAt(const CatalogueFile& file, const Target& target, const Catalog
     result.error = std::move(error);
     return result;
   };
-  if (auto why = checkCatalogue(catalogue)) {
-    return failWith(SaveStatus::kInvalid,
-                    ProjectError{fmt::format("refusing to save {}: {}", file.display_name, *why)});
+  if (const Status why = checkCatalogue(catalogue); !why.ok()) {
+    return failWith(
+        SaveStatus::kInvalid,
+        ProjectError{fmt::format("refusing to save {}: {}", file.display_name, why.message())});
   }
   const FileBytes current = readBytes(target.file);
   if (current.error) return failWith(SaveStatus::kFailed, *current.error);
@@ -540,9 +541,9 @@ EditResult editCatalogue(const CatalogueFile& file,
     result.status = EditStatus::kUnchanged;
     return result;
   }
-  if (auto why = checkCatalogue(edited)) {
+  if (const Status why = checkCatalogue(edited); !why.ok()) {
     result.status = EditStatus::kInvalid;
-    result.message = *why;
+    result.message = why.message();
     return result;
   }
   // Rewriting identical bytes would only churn the .bak.

@@ -74,7 +74,8 @@ void createBulge(Api& api, const httplib::Request& req, httplib::Response& res) 
   const bool pick_code = !value.contains("code") || value["code"].is_null();
   if (pick_code) value["code"] = 0;  // for the parse; the edit picks the code
   const Definition definition = definitionField(body);
-  if (auto rule = checkDefinition(definition)) throw HttpError{422, *rule, {{"rule", *rule}}};
+  if (const Status rule = checkDefinition(definition); !rule.ok())
+    throw HttpError{422, std::string(rule.message()), {{"rule", std::string(rule.message())}}};
   const std::vector<std::int32_t> reserved =
       pick_code ? store.referencedCodes() : std::vector<std::int32_t>{};
   const CatalogueStore::Applied applied = store.applyEdit(expected, [&](Catalogue& catalogue) {
@@ -100,7 +101,8 @@ void updateBulge(Api& api, const httplib::Request& req, httplib::Response& res) 
                                      "/api/bulges/{}/recode to change a code",
                                      definition.code, code, code)};
   }
-  if (auto rule = checkDefinition(definition)) throw HttpError{422, *rule, {{"rule", *rule}}};
+  if (const Status rule = checkDefinition(definition); !rule.ok())
+    throw HttpError{422, std::string(rule.message()), {{"rule", std::string(rule.message())}}};
   const bool confirmed = flagField(body, "confirm");
   const std::vector<SceneReference> references = store.referencesTo(code);
   const CatalogueStore::Applied applied = store.applyEdit(expected, [&](Catalogue& catalogue) {

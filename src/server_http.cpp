@@ -114,7 +114,7 @@ Definition definitionField(const json& body, const std::string& field) {
 std::int32_t parseCode(std::string_view text) {
   std::int64_t value = -1;
   const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (ec != std::errc() || end != text.data() + text.size() || checkCode(value)) {
+  if (ec != std::errc() || end != text.data() + text.size() || !checkCode(value).ok()) {
     throw HttpError{400, fmt::format("'{}' is not a bulge code (an integer from 0 to {})",
                                      std::string(text.substr(0, 32)), kMaxCode)};
   }
@@ -126,7 +126,8 @@ std::int32_t codeField(const json& body, const char* field) {
     throw HttpError{400, fmt::format("field '{}' must be an integer", field)};
   }
   const std::int64_t value = body[field].get<std::int64_t>();
-  if (auto rule = checkCode(value)) throw HttpError{422, *rule};
+  if (const Status rule = checkCode(value); !rule.ok())
+    throw HttpError{422, std::string(rule.message())};
   return static_cast<std::int32_t>(value);
 }
 

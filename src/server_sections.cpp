@@ -8,12 +8,18 @@
 #include "bulgekit/catalogue_json.h"
 #include "bulgekit/profile.h"
 #include "server_api.h"
+#include "status.h"
 
 namespace bulgekit::server {
 
 namespace {
 
 constexpr int kMaxProfileSamples = 1024;
+
+// A rule's message for a reply, null when the rule holds.
+json ruleJson(const Status& rule) {
+  return rule.ok() ? json(nullptr) : json(std::string(rule.message()));
+}
 
 }  // namespace
 
@@ -23,11 +29,10 @@ void check(Api& api, const httplib::Request& req, httplib::Response& res) {
   const Definition definition = definitionField(body);
   json sections = json::array();
   for (const Section& section : definition.sections) {
-    const std::optional<std::string> rule = checkSection(section);
-    sections.push_back({{"angle", section.angle}, {"error", rule ? json(*rule) : json(nullptr)}});
+    sections.push_back({{"angle", section.angle}, {"error", ruleJson(checkSection(section))}});
   }
-  std::optional<std::string> rule = checkDefinition(definition);
-  if (!rule) {
+  Status rule = checkDefinition(definition);
+  if (rule.ok()) {
     // In the catalogue: its code must be free, except for the definition it replaces.
     std::optional<std::int32_t> original;
     if (body.contains("original_code") && body["original_code"].is_number_integer()) {
@@ -36,11 +41,11 @@ void check(Api& api, const httplib::Request& req, httplib::Response& res) {
     std::lock_guard lock(store.mutex);
     const Definition* other = findDefinition(store.current().catalogue, definition.code);
     if (other && (!original || *original != definition.code)) {
-      rule = fmt::format("code {} is already used by \"{}\"", definition.code, other->name);
+      rule = errorStatus(
+          fmt::format("code {} is already used by \"{}\"", definition.code, other->name));
     }
   }
-  sendJson(res, 200,
-           {{"ok", !rule}, {"error", rule ? json(*rule) : json(nullptr)}, {"sections", sections}});
+  sendJson(res, 200, {{"ok", rule.ok()}, {"error", ruleJson(rule)}, {"sections", sections}});
 }
 
 void profile(Api&, const httplib::Request& req, httplib::Response& res) {
@@ -83,9 +88,7 @@ void profile(Api&, const httplib::Request& req, httplib::Response& res) {
     // The curve in the editor's plane: where the cluster at p is moved to.
     points.push_back(json::array({p, p + s.along, s.out}));
   }
-  const std::optional<std::string> rule = checkSection(section);
-  sendJson(res, 200,
-           {{"points", std::move(points)}, {"error", rule ? json(*rule) : json(nullptr)}});
+  sendJson(res, 200, {{"points", std::move(points)}, {"error", ruleJson(checkSection(section))}});
 }
 
 }  // namespace bulgekit::server

@@ -400,7 +400,7 @@ RC_GTEST_PROP(EditingProperty, EveryEditLeavesAValidCatalogueOrChangesNothing, (
         break;
     }
     if (report.ok()) {
-      RC_ASSERT(!checkCatalogue(catalogue));
+      RC_ASSERT(checkCatalogue(catalogue).ok());
       // What was accepted is what the file will hold: it reads back the same.
       RC_ASSERT(readCatalogue(writeCatalogue(catalogue)).catalogue == catalogue);
     } else {

@@ -116,7 +116,7 @@ rc::Gen<Catalogue> genCatalogue() {
 
 RC_GTEST_PROP(FormatProperty, WriteThenReadGivesTheCatalogueBack, ()) {
   const Catalogue catalogue = *genCatalogue();
-  RC_ASSERT(checkCatalogue(catalogue) == std::nullopt);
+  RC_ASSERT(checkCatalogue(catalogue).ok());
   const std::string text = writeCatalogue(catalogue);
   const ReadResult result = readCatalogue(text);
   RC_ASSERT(result.ok());

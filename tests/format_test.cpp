@@ -224,7 +224,7 @@ TEST(FormatDefaultCatalogue, IsValidCanonicalAndCompiledIn) {
   const ReadResult result = readCatalogue(file);
   EXPECT_TRUE(result.diagnostics.empty());
   EXPECT_GE(result.catalogue.definitions.size(), 8u);
-  EXPECT_EQ(checkCatalogue(result.catalogue), std::nullopt);
+  EXPECT_EQ(checkCatalogue(result.catalogue).message(), "");
   EXPECT_EQ(writeCatalogue(result.catalogue), file);
   const Definition* generic = findDefinition(result.catalogue, 5);
   ASSERT_NE(generic, nullptr);
@@ -368,7 +368,7 @@ TEST(FormatRead, RepeatedWarningsOfAKindAreCapped) {
   }
   EXPECT_EQ(code_warnings, 101u);
   EXPECT_EQ(name_warnings, 101u);
-  EXPECT_EQ(checkCatalogue(coded.catalogue), std::nullopt);  // the codes are unique again
+  EXPECT_EQ(checkCatalogue(coded.catalogue).message(), "");  // the codes are unique again
   EXPECT_NE(std::find_if(coded.diagnostics.begin(), coded.diagnostics.end(),
                          [](const Diagnostic& d) {
                            return d.message ==

@@ -65,7 +65,7 @@ TEST(MergeCatalogues, AddsKeepsAndRecodes) {
   EXPECT_EQ(merged.catalogue.definitions[1], target.definitions[1]);
   EXPECT_EQ(merged.catalogue.definitions[2], shaped("Biceps", 10, 0.3));
   EXPECT_EQ(merged.catalogue.definitions[3], shaped("Triceps", 7, 0.2));
-  EXPECT_FALSE(checkCatalogue(merged.catalogue));
+  EXPECT_EQ(checkCatalogue(merged.catalogue).message(), "");
   EXPECT_EQ(formatRemap(merged.remap), "2 -> 10  \"Biceps\"\n9 -> 2  \"Forearm\"\n");
 }
 
@@ -149,7 +149,7 @@ RC_GTEST_PROP(MergeProperty, EveryIncomingBulgeEndsUpUnderItsRemappedCode, ()) {
   const Catalogue incoming = generatedCatalogue();
   const MergeResult merged = mergeCatalogues(target, incoming);
   RC_ASSERT(merged.ok());
-  RC_ASSERT(!checkCatalogue(merged.catalogue));
+  RC_ASSERT(checkCatalogue(merged.catalogue).ok());
   // The target is untouched, in place.
   RC_ASSERT(merged.catalogue.definitions.size() >= target.definitions.size());
   for (std::size_t i = 0; i < target.definitions.size(); ++i) {

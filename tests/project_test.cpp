@@ -998,7 +998,7 @@ TEST_F(ProjectTest, ConcurrentEditsFromTwoProcessesLoseNothing) {
   const LoadResult loaded = loadCatalogue(file);
   ASSERT_TRUE(loaded.ok());
   EXPECT_TRUE(loaded.read.diagnostics.empty());
-  EXPECT_EQ(checkCatalogue(loaded.read.catalogue), std::nullopt);
+  EXPECT_EQ(checkCatalogue(loaded.read.catalogue).message(), "");
   const std::size_t defaults = readCatalogue(defaultCatalogueText()).catalogue.definitions.size();
   ASSERT_EQ(loaded.read.catalogue.definitions.size(), defaults + kWriters * kEditsEach);
   std::set<std::string> names;

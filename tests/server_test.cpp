@@ -451,7 +451,7 @@ TEST_F(ServerTest, CreatesAValidDefinitionAndRefusesAnInvalidOne) {
     const Reply reply =
         send("POST", "/api/bulges", {{"version", v2}, {"definition", definitionJson(bad)}});
     expectJsonError(reply, 422);
-    EXPECT_EQ(reply.js()["error"], *checkDefinition(bad)) << reply.body;
+    EXPECT_EQ(reply.js()["error"], std::string(checkDefinition(bad).message())) << reply.body;
     EXPECT_EQ(catalogueText(), before);
   };
   refused(Definition{"Outside", 100, {Section{0, {{0, 0, 0}, {1.5, 1, 0}}}}});
@@ -589,7 +589,7 @@ TEST_F(ServerTest, UpdatingAReferencedDefinitionNeedsConfirmation) {
   const Reply invalid =
       send("PUT", "/api/bulges/5", {{"version", version()}, {"definition", definitionJson(bad)}});
   expectJsonError(invalid, 422);
-  EXPECT_EQ(invalid.js()["error"], *checkDefinition(bad));
+  EXPECT_EQ(invalid.js()["error"], std::string(checkDefinition(bad).message()));
   expectJsonError(send("PUT", "/api/bulges/6",
                        {{"version", version()}, {"definition", definitionJson(generic)}}),
                   400);
@@ -614,7 +614,7 @@ TEST_F(ServerTest, RenamesAndRecodesWithTheScenes) {
   const Reply bad_name =
       send("POST", "/api/bulges/2/rename", {{"version", version()}, {"name", "a \"quote\""}});
   expectJsonError(bad_name, 422);
-  EXPECT_EQ(bad_name.js()["error"], *checkName("a \"quote\""));
+  EXPECT_EQ(bad_name.js()["error"], std::string(checkName("a \"quote\"").message()));
   expectJsonError(send("POST", "/api/bulges/2/rename", {{"version", version()}, {"name", ""}}),
                   422);
   expectJsonError(send("POST", "/api/bulges/2/rename", {{"version", version()}}), 400);
@@ -911,8 +911,8 @@ TEST_F(ServerTest, CheckSaysWhichRule) {
   const json reply =
       send("POST", "/api/check", {{"definition", definitionJson(d)}, {"original_code", 5}}).js();
   EXPECT_EQ(reply["ok"], false);
-  EXPECT_EQ(reply["error"], *checkDefinition(d));
-  EXPECT_EQ(reply["sections"][0]["error"], *checkSection(d.sections[0]));
+  EXPECT_EQ(reply["error"], std::string(checkDefinition(d).message()));
+  EXPECT_EQ(reply["sections"][0]["error"], std::string(checkSection(d.sections[0]).message()));
   EXPECT_TRUE(reply["sections"][1]["error"].is_null());
   d.sections[0].keypoints[2].p = 1;
   const json fine =
@@ -958,7 +958,7 @@ TEST_F(ServerTest, ProfileIsTheLibrarysCurveThroughTheXIcons) {
   const json bad =
       send("POST", "/api/profile", {{"section", {{"angle", 0}, {"keypoints", {{0.5, 0, 0}}}}}})
           .js();
-  EXPECT_EQ(bad["error"], *checkSection(Section{0, {{0.5, 0, 0}}}));
+  EXPECT_EQ(bad["error"], std::string(checkSection(Section{0, {{0.5, 0, 0}}}).message()));
   expectJsonError(
       send("POST", "/api/profile", {{"section", {{"angle", 0}, {"keypoints", {{0, 0}}}}}}), 400);
   expectJsonError(send("POST", "/api/profile", {{"section", 3}}), 400);

@@ -89,23 +89,23 @@ struct Catalogue {
   }
 };
 
-// The rules a catalogue obeys. Each check returns the message of the first
-// rule broken, or nothing when the value is valid; the reader uses the same
-// messages, so a refused edit and a skipped definition say the same thing.
-[[nodiscard]] std::optional<std::string> checkName(std::string_view name);
-[[nodiscard]] std::optional<std::string> checkCode(std::int64_t code);
-[[nodiscard]] std::optional<std::string> checkAngle(std::int64_t angle);
-[[nodiscard]] std::optional<std::string> checkKeypointValue(double value);
+// The rules a catalogue obeys. Each check returns a Status holding the first
+// rule broken as its one error, or an empty Status (which allocates nothing, as
+// the reader checks every value) when the value is valid; the reader uses the
+// same messages, so a refused edit and a skipped definition say the same thing.
+[[nodiscard]] Status checkName(std::string_view name);
+[[nodiscard]] Status checkCode(std::int64_t code);
+[[nodiscard]] Status checkAngle(std::int64_t angle);
+[[nodiscard]] Status checkKeypointValue(double value);
 // p in [0, 1]; `previous_p` is the p of the keypoint before it in the section.
-[[nodiscard]] std::optional<std::string> checkKeypointP(double p, std::optional<double> previous_p);
-[[nodiscard]] std::optional<std::string> checkSection(const Section& section);
+[[nodiscard]] Status checkKeypointP(double p, std::optional<double> previous_p);
+[[nodiscard]] Status checkSection(const Section& section);
 // A section at `angle` may join sections at `earlier_angles`: no angle twice, not both 0 and 360.
-[[nodiscard]] std::optional<std::string> checkSectionAngle(int angle,
-                                                           const std::vector<int>& earlier_angles);
+[[nodiscard]] Status checkSectionAngle(int angle, const std::vector<int>& earlier_angles);
 // Also checks that no two sections share an angle, counting 0 and 360 as one.
-[[nodiscard]] std::optional<std::string> checkDefinition(const Definition& definition);
+[[nodiscard]] Status checkDefinition(const Definition& definition);
 // Every definition valid, every code unique. Duplicate names are allowed.
-[[nodiscard]] std::optional<std::string> checkCatalogue(const Catalogue& catalogue);
+[[nodiscard]] Status checkCatalogue(const Catalogue& catalogue);
 
 // Lookup by code, or by name when `key` is not a number (the first with that name).
 [[nodiscard]] const Definition* findDefinition(const Catalogue& catalogue, std::int32_t code);

@@ -54,7 +54,8 @@ struct Diagnostic {
 // the diagnostics is an error (warnings may be there either way).
 struct [[nodiscard]] Status {
   std::vector<Diagnostic> diagnostics;
-  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
+  // The empty test first, inline: the reader asks it of every value it checks.
+  [[nodiscard]] bool ok() const { return diagnostics.empty() || !hasErrors(diagnostics); }
   // The first error's message; empty when ok().
   [[nodiscard]] std::string_view message() const;
   bool operator==(const Status&) const = default;

@@ -106,7 +106,8 @@ inline std::string checkReadInvariants(std::string_view text, const ReadResult& 
 
   Catalogue accepted;
   accepted.definitions = catalogue.definitions;
-  if (auto error = checkCatalogue(accepted)) return "accepted catalogue breaks a rule: " + *error;
+  if (const Status broken = checkCatalogue(accepted); !broken.ok())
+    return "accepted catalogue breaks a rule: " + std::string(broken.message());
 
   const std::string written = writeCatalogue(catalogue);
   const ReadResult again = readCatalogue(written);

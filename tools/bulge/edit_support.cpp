@@ -89,8 +89,8 @@ CodeArgument parseCode(const std::string& text, std::string_view what) {
     argument.exit_code = kExitUsage;
     return argument;
   }
-  if (auto why = bulgekit::checkCode(*value)) {
-    printError(fmt::format("{}: {}", what, *why));
+  if (const bulgekit::Status why = bulgekit::checkCode(*value); !why.ok()) {
+    printError(fmt::format("{}: {}", what, why.message()));
     argument.exit_code = kExitFaulty;
     return argument;
   }

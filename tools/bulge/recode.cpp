@@ -28,7 +28,7 @@ int runRecode(const RecodeOptions& options) {
   EditSpec spec;
   spec.touched_codes = {*code.code};
   // Joints that already reference NEWCODE (a missing code) will use this bulge too.
-  if (!bulgekit::checkCode(*new_code) && *new_code != *code.code) {
+  if (bulgekit::checkCode(*new_code).ok() && *new_code != *code.code) {
     spec.touched_codes.push_back(static_cast<std::int32_t>(*new_code));
   }
   spec.change = fmt::format("recoding bulge {} to {}", *code.code, *new_code);
