@@ -12,10 +12,11 @@
 
 int main(int argc, char** argv) {
   using namespace bulgekit;
-  const bulgekit::FileRead file =
-      argc > 1 ? readFile(argv[1]) : FileRead{std::string(defaultCatalogueText()), ""};
-  if (!file.contents) return std::fprintf(stderr, "%s\n", file.error.c_str()), 1;
-  const ReadResult read = readCatalogue(*file.contents);
+  const FileRead file =
+      argc > 1 ? readFile(argv[1]) : FileRead{std::string(defaultCatalogueText())};
+  if (!file.ok())
+    return std::fprintf(stderr, "%s\n", firstError(file.diagnostics)->message.c_str()), 1;
+  const ReadResult read = readCatalogue(file.contents);
   SceneDocument arm = makeDemoArmScene();
   if (Status error = assignBulge(arm, "shoulder", {.code = 5}); !error.ok()) {
     return std::fprintf(stderr, "%s\n", std::string(error.message()).c_str()), 1;

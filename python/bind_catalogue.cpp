@@ -135,8 +135,8 @@ void bindCatalogue(py::module_& m) {
       "read_catalogue_file",
       [](const std::filesystem::path& path) {
         FileRead file = readFile(path.string());
-        if (!file.contents) raise(exceptions().catalogue_error, file.error);
-        return readCatalogue(std::make_shared<const std::string>(std::move(*file.contents)));
+        if (!file.ok()) raise(exceptions().catalogue_error, firstError(file.diagnostics)->message);
+        return readCatalogue(std::make_shared<const std::string>(std::move(file.contents)));
       },
       py::arg("path"), "Reads a bulge_types file; CatalogueError when it cannot be read.");
   m.def("write_catalogue", &writeCatalogue, py::arg("catalogue"),
@@ -148,9 +148,9 @@ void bindCatalogue(py::module_& m) {
         if (const Status broken = checkCatalogue(catalogue); !broken.ok()) {
           raise(exceptions().catalogue_error, std::string(broken.message()));
         }
-        const std::string error =
+        const Status written =
             writeFileAtomically(path.string(), writeCatalogue(catalogue), path.string() + ".bak");
-        if (!error.empty()) raise(exceptions().catalogue_error, error);
+        if (!written.ok()) raise(exceptions().catalogue_error, std::string(written.message()));
       },
       py::arg("path"), py::arg("catalogue"),
       "Writes the catalogue to `path` atomically, keeping the previous file as PATH.bak. For a "

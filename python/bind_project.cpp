@@ -51,8 +51,8 @@ Catalogue peek(const CatalogueFile& file) {
     return readCatalogue(defaultCatalogueText()).catalogue;
   }
   FileRead read = readFile(file.path.string());
-  if (!read.contents) raise(exceptions().catalogue_error, read.error);
-  return readCatalogue(std::make_shared<const std::string>(std::move(*read.contents))).catalogue;
+  if (!read.ok()) raise(exceptions().catalogue_error, firstError(read.diagnostics)->message);
+  return readCatalogue(std::make_shared<const std::string>(std::move(read.contents))).catalogue;
 }
 
 struct EditSummary {

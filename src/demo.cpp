@@ -105,11 +105,12 @@ DemoResult runDemo(const std::filesystem::path& dir) {
     return result;
   }
   result.plot = out / "biceps_plot.png";
-  if (std::string failure = writeFileAtomically(
+  if (Status written = writeFileAtomically(
           result.plot.string(),
           std::string_view(reinterpret_cast<const char*>(plot.bytes.data()), plot.bytes.size()));
-      !failure.empty()) {
-    result.diagnostics.push_back(errorDiagnostic(failure));
+      !written.ok()) {
+    result.diagnostics.insert(result.diagnostics.end(), written.diagnostics.begin(),
+                              written.diagnostics.end());
     return result;
   }
   result.written.push_back(result.plot);
@@ -125,11 +126,12 @@ DemoResult runDemo(const std::filesystem::path& dir) {
                             render.diagnostics.end());
   if (!render.ok()) return result;
   result.render = out / "arm_compare.png";
-  if (std::string failure = writeFileAtomically(
+  if (Status written = writeFileAtomically(
           result.render.string(),
           std::string_view(reinterpret_cast<const char*>(render.png.data()), render.png.size()));
-      !failure.empty()) {
-    result.diagnostics.push_back(errorDiagnostic(failure));
+      !written.ok()) {
+    result.diagnostics.insert(result.diagnostics.end(), written.diagnostics.begin(),
+                              written.diagnostics.end());
     return result;
   }
   result.written.push_back(result.render);

@@ -5,6 +5,7 @@
 #include <iterator>
 
 #include "posix_file.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -15,13 +16,22 @@ FileRead readFile(const std::string& path) {
     return result;
   }
   posix::RegularFileRead read = posix::readRegularFile(path, posix::kMaxCatalogueBytes);
-  result.contents = std::move(read.contents);
-  result.error = std::move(read.error);
+  if (read.contents) {
+    result.contents = std::move(*read.contents);
+  } else {
+    result.diagnostics.push_back(errorDiagnostic(std::move(read.error)));
+  }
   return result;
 }
 
-std::string writeFileAtomically(const std::string& path, std::string_view contents,
-                                const std::string& backup_path) {
+// The Status of a write of the POSIX layer.
+Status writeStatus(posix::WriteResult written) {
+  if (written.ok()) return {};
+  return errorStatus(std::move(written.error));
+}
+
+Status writeFileAtomically(const std::string& path, std::string_view contents,
+                           const std::string& backup_path) {
   posix::AtomicWrite write;
   write.bytes = contents;
   std::optional<std::string> previous;
@@ -30,7 +40,7 @@ std::string writeFileAtomically(const std::string& path, std::string_view conten
     const posix::PathKind kind = posix::pathKind(target.file);
     if (target.error.empty() && kind.exists && kind.regular) {
       posix::RegularFileRead read = posix::readRegularFile(target.file, posix::kMaxFileBytes);
-      if (!read.contents) return read.error;
+      if (!read.contents) return errorStatus(std::move(read.error));
       previous = std::move(read.contents);
       // PATH.bak of a file reached through a link lives beside the file, as a catalogue's does.
       write.backup_path = backup_path == path + ".bak"
@@ -39,16 +49,19 @@ std::string writeFileAtomically(const std::string& path, std::string_view conten
       write.backup_bytes = *previous;
     }
   }
-  return posix::writeFileAtomically(path, write).error;
+  return writeStatus(posix::writeFileAtomically(path, write));
 }
 
-std::string keepBackup(const std::string& path, const std::string& backup_path) {
+Status keepBackup(const std::string& path, const std::string& backup_path) {
   posix::RegularFileRead read = posix::readRegularFile(path, posix::kMaxFileBytes);
-  if (!read.contents) return read.error_number == ENOENT ? std::string() : read.error;
+  if (!read.contents) {
+    if (read.error_number == ENOENT) return {};
+    return errorStatus(std::move(read.error));
+  }
   posix::AtomicWrite write;
   write.bytes = *read.contents;
   write.mode_from = std::filesystem::path(path);
-  return posix::writeFileAtomically(backup_path, write).error;
+  return writeStatus(posix::writeFileAtomically(backup_path, write));
 }
 
 }  // namespace bulgekit

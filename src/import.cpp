@@ -284,10 +284,10 @@ Status saveImport(const ImportResult& result, const std::filesystem::path& outpu
   }
   for (const ImportedTexture& texture : result.textures) {
     const std::filesystem::path target = dir / texture.uri;
-    const std::string failure = writeFileAtomically(
+    Status written = writeFileAtomically(
         target.string(), std::string_view(reinterpret_cast<const char*>(texture.bytes.data()),
                                           texture.bytes.size()));
-    if (!failure.empty()) return errorStatus(failure);
+    if (!written.ok()) return written;
   }
   return saveScene(*result.document, output);
 }

@@ -324,8 +324,8 @@ SceneSaveResult saveSceneChecked(const SceneDocument& document, const fs::path& 
   }
   if (keep_backup && now->exists) {
     // SCENE.bak gets the scene's own mode (docs/projects.md, "One atomic writer").
-    if (std::string failure = keepBackup(path.string(), path.string() + ".bak"); !failure.empty()) {
-      result.message = failure;
+    if (Status kept = keepBackup(path.string(), path.string() + ".bak"); !kept.ok()) {
+      result.message = kept.message();
       return result;
     }
   }

@@ -88,9 +88,10 @@ TEST_F(FileIoTest, AFifoIsRefusedAtOnceWithoutBlocking) {
   EXPECT_FALSE(read.contents);
   EXPECT_EQ(read.error, "cannot read '" + fifo.string() + "': it is a FIFO, not a regular file");
   const bulgekit::FileRead via_file_io = bulgekit::readFile(fifo.string());
-  EXPECT_FALSE(via_file_io.contents);
-  EXPECT_NE(via_file_io.error.find("it is a FIFO, not a regular file"), std::string::npos)
-      << via_file_io.error;
+  EXPECT_FALSE(via_file_io.ok());
+  EXPECT_EQ(via_file_io.contents, "");
+  const std::string via_error = bulgekit::firstError(via_file_io.diagnostics)->message;
+  EXPECT_NE(via_error.find("it is a FIFO, not a regular file"), std::string::npos) << via_error;
 }
 
 TEST_F(FileIoTest, DevicesSocketsAndFoldersAreRefusedAlsoThroughALink) {
@@ -154,8 +155,9 @@ TEST_F(FileIoTest, ALinkPlantedAtAPredictableTemporaryNameDoesNotRedirectTheWrit
         ".out.bulge_types.tmp-" + pid + "-0", ".out.bulge_types.bak.tmp." + pid}) {
     fs::create_symlink(victim, dir / name);
   }
-  const std::string error = bulgekit::writeFileAtomically(
-      (dir / "out.bulge_types").string(), "new\n", (dir / "out.bulge_types.bak").string());
+  const std::string error(bulgekit::writeFileAtomically((dir / "out.bulge_types").string(), "new\n",
+                                                        (dir / "out.bulge_types.bak").string())
+                              .message());
   EXPECT_EQ(error, "");
   EXPECT_EQ(readText(victim), "precious\n");
   EXPECT_EQ(readText(dir / "out.bulge_types"), "new\n");
@@ -219,7 +221,8 @@ TEST_F(FileIoTest, ReplacingKeepsModeAndOwnerAndANewFileFollowsTheUmask) {
     ASSERT_EQ(::chown(file.c_str(), 65534, 65534), 0);
   }
   // What `bulge fmt -i` does: the file and its .bak.
-  ASSERT_EQ(bulgekit::writeFileAtomically(file.string(), "new\n", file.string() + ".bak"), "");
+  ASSERT_EQ(bulgekit::writeFileAtomically(file.string(), "new\n", file.string() + ".bak").message(),
+            "");
   EXPECT_EQ(readText(file), "new\n");
   EXPECT_EQ(modeOf(file), 0600u);
   EXPECT_EQ(modeOf(dir / "private.bulge_types.bak"), 0600u);
@@ -229,12 +232,12 @@ TEST_F(FileIoTest, ReplacingKeepsModeAndOwnerAndANewFileFollowsTheUmask) {
   EXPECT_EQ(st.st_gid, root ? 65534u : ::getegid());
 
   const mode_t old_umask = ::umask(027);
-  ASSERT_EQ(bulgekit::writeFileAtomically((dir / "fresh").string(), "x"), "");
+  ASSERT_EQ(bulgekit::writeFileAtomically((dir / "fresh").string(), "x").message(), "");
   ::umask(old_umask);
   EXPECT_EQ(modeOf(dir / "fresh"), 0640u);
 
   // A copy kept by keepBackup() is as private as its original.
-  ASSERT_EQ(bulgekit::keepBackup(file.string(), (dir / "copy.bak").string()), "");
+  ASSERT_EQ(bulgekit::keepBackup(file.string(), (dir / "copy.bak").string()).message(), "");
   EXPECT_EQ(modeOf(dir / "copy.bak"), 0600u);
   EXPECT_EQ(readText(dir / "copy.bak"), "new\n");
 }
@@ -259,7 +262,7 @@ TEST_F(FileIoTest, ADeviceFifoOrFolderIsNeverReplaced) {
   fs::create_directory(dir / "folder");
   for (const std::string name : {"null_link", "fifo", "folder"}) {
     SCOPED_TRACE(name);
-    const std::string error = bulgekit::writeFileAtomically((dir / name).string(), "x\n");
+    const std::string error(bulgekit::writeFileAtomically((dir / name).string(), "x\n").message());
     EXPECT_NE(error.find("refusing to replace it"), std::string::npos) << error;
   }
   EXPECT_TRUE(fs::is_symlink(dir / "null_link"));
@@ -279,7 +282,8 @@ TEST_F(FileIoTest, AFileReachedThroughALinkIsReplacedWhereItLives) {
   writeText(dir / "shared" / "types", "old\n");
   fs::create_symlink(dir / "shared" / "types", dir / "link");
   ASSERT_EQ(bulgekit::writeFileAtomically((dir / "link").string(), "new\n",
-                                          (dir / "link").string() + ".bak"),
+                                          (dir / "link").string() + ".bak")
+                .message(),
             "");
   EXPECT_TRUE(fs::is_symlink(dir / "link"));
   EXPECT_EQ(readText(dir / "shared" / "types"), "new\n");
@@ -302,7 +306,8 @@ TEST_F(FileIoTest, ALinkOfAnotherUserInAStickyFolderIsNotFollowed) {
   writeText(dir.parent_path() / "sticky_victim", "precious");
   fs::create_symlink(dir.parent_path() / "sticky_victim", dir / "out.png");
   ASSERT_EQ(::lchown((dir / "out.png").c_str(), 65534, 65534), 0);
-  const std::string error = bulgekit::writeFileAtomically((dir / "out.png").string(), "picture");
+  const std::string error(
+      bulgekit::writeFileAtomically((dir / "out.png").string(), "picture").message());
   EXPECT_NE(error.find("refusing to follow the symbolic link"), std::string::npos) << error;
   EXPECT_EQ(readText(dir.parent_path() / "sticky_victim"), "precious");
 }
@@ -346,7 +351,7 @@ TEST_F(FileIoTest, TheFaultHookCoversEveryWriter) {
   const fs::path file = dir / "plot.png";
   writeText(file, "old picture");
   ::setenv("BULGEKIT_FAULT", "write_fail_after:3", 1);
-  const std::string error = bulgekit::writeFileAtomically(file.string(), "new picture");
+  const std::string error(bulgekit::writeFileAtomically(file.string(), "new picture").message());
   ::unsetenv("BULGEKIT_FAULT");
   EXPECT_NE(error.find("No space left on device"), std::string::npos) << error;
   EXPECT_EQ(readText(file), "old picture");

@@ -1,21 +1,26 @@
 // bulgekit/file_io.h: the few file operations every layer above the format shares.
 //
-// Reading returns the bytes or a message naming the path and the system's
+// Reading returns the bytes, or an error naming the path and the system's
 // reason; only regular files are read (docs/security.md). Writing is atomic: a
 // temporary file with an unpredictable name beside the target is written,
 // flushed and renamed over it, so a reader never sees half a file and a failed
 // write leaves the old file as it was (docs/projects.md, "One atomic writer").
 #pragma once
 
-#include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include "bulgekit/diagnostic.h"
 
 namespace bulgekit {
 
 struct FileRead {
-  std::optional<std::string> contents;  // nullopt on failure
-  std::string error;                    // "cannot read 'PATH': REASON" on failure
+  std::string contents;  // the whole file; empty on failure
+  // On failure one error, "cannot read 'PATH': REASON". The initializer lets
+  // FileRead{text} leave it out without a -Wmissing-field-initializers warning.
+  std::vector<Diagnostic> diagnostics = {};
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // Reads a whole file, or standard input when `path` is "-". A path that is not a
@@ -30,15 +35,14 @@ struct FileRead {
 // not a regular file (a device, a FIFO, a folder) is refused, never replaced.
 // When `backup_path` is not empty and `path` exists, its previous contents are
 // kept there first (also atomically); `PATH.bak` of a linked file is kept beside
-// the file the link points to. Returns an empty string on success, otherwise a
-// message naming the path.
-[[nodiscard]] std::string writeFileAtomically(const std::string& path, std::string_view contents,
-                                              const std::string& backup_path = {});
+// the file the link points to. A failure's message names the path.
+[[nodiscard]] Status writeFileAtomically(const std::string& path, std::string_view contents,
+                                         const std::string& backup_path = {});
 
 // Keeps a copy of the file at `path` as `backup_path`, written atomically with
 // the mode of `path` (and, as root, its owner), so that a backup is never more
-// readable than its original. Returns an empty string when done or when `path`
-// does not exist, otherwise a message naming the path.
-[[nodiscard]] std::string keepBackup(const std::string& path, const std::string& backup_path);
+// readable than its original. Succeeds too when `path` does not exist; a
+// failure's message names the path.
+[[nodiscard]] Status keepBackup(const std::string& path, const std::string& backup_path);
 
 }  // namespace bulgekit

@@ -29,11 +29,11 @@ LoadedCatalogue loadCatalogueFile(const std::string& path) {
   loaded.path = path;
   loaded.display_name = path == "-" ? "<stdin>" : path;
   bulgekit::FileRead file = bulgekit::readFile(path);
-  if (!file.contents) {
-    printError(file.error);
+  if (!file.ok()) {
+    printError(bulgekit::firstError(file.diagnostics)->message);
     return loaded;
   }
-  loaded.text = std::move(*file.contents);
+  loaded.text = std::move(file.contents);
   loaded.read = bulgekit::readCatalogue(loaded.text);
   loaded.ok = true;
   return loaded;

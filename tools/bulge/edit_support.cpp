@@ -113,11 +113,11 @@ std::optional<bulgekit::ReadResult> peekCatalogue(const EditTarget& target) {
     return bulgekit::readCatalogue(bulgekit::defaultCatalogueText());
   }
   bulgekit::FileRead file = bulgekit::readFile(target.file.path.string());
-  if (!file.contents) {
-    printError(file.error);
+  if (!file.ok()) {
+    printError(bulgekit::firstError(file.diagnostics)->message);
     return std::nullopt;
   }
-  return bulgekit::readCatalogue(std::make_shared<const std::string>(std::move(*file.contents)));
+  return bulgekit::readCatalogue(std::make_shared<const std::string>(std::move(file.contents)));
 }
 
 std::string describe(const bulgekit::Definition& definition) {

@@ -63,10 +63,10 @@ int runFmt(const FmtOptions& options) {
     return kExitFaulty;
   }
   if (canonical == loaded.text) return kExitOk;
-  if (std::string error =
+  if (const bulgekit::Status written =
           bulgekit::writeFileAtomically(loaded.path, canonical, loaded.path + ".bak");
-      !error.empty()) {
-    printError(error);
+      !written.ok()) {
+    printError(written.message());
     return kExitUsage;
   }
   return kExitOk;

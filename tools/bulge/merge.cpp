@@ -38,12 +38,12 @@ int runMerge(const MergeOptions& options) {
   // Read, not loaded: the other project is not ours, so its errlog and
   // folder are left alone.
   bulgekit::FileRead read = bulgekit::readFile(file.string());
-  if (!read.contents) {
-    printError(read.error);
+  if (!read.ok()) {
+    printError(bulgekit::firstError(read.diagnostics)->message);
     return kExitUsage;
   }
   bulgekit::ReadResult incoming =
-      bulgekit::readCatalogue(std::make_shared<const std::string>(std::move(*read.contents)));
+      bulgekit::readCatalogue(std::make_shared<const std::string>(std::move(read.contents)));
   printDiagnostics(file.string(), incoming.diagnostics);
   if (!incoming.catalogue.skipped.empty()) {
     printError(fmt::format(

@@ -68,11 +68,11 @@ int runPlot(const PlotCommandOptions& options) {
     printError(bulgekit::firstError(plot.diagnostics)->message);
     return kExitFaulty;
   }
-  const std::string error = bulgekit::writeFileAtomically(
+  const bulgekit::Status written = bulgekit::writeFileAtomically(
       options.output,
       std::string_view(reinterpret_cast<const char*>(plot.bytes.data()), plot.bytes.size()));
-  if (!error.empty()) {
-    printError(error);
+  if (!written.ok()) {
+    printError(written.message());
     return kExitUsage;
   }
   std::cout << "wrote " << options.output << " (" << plot_options.width << "x"

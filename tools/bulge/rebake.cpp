@@ -83,12 +83,12 @@ void printBakeErrors(const bulgekit::TargetBake& bake) {
 
 int runTask(const RebakeOptions& options) {
   const bulgekit::FileRead plan = bulgekit::readFile(options.plan);
-  if (!plan.contents) {
-    printError(plan.error);
+  if (!plan.ok()) {
+    printError(bulgekit::firstError(plan.diagnostics)->message);
     return kExitUsage;
   }
   const bulgekit::PlanTaskRead read =
-      bulgekit::readPlanTask(*plan.contents, options.plan, options.task);
+      bulgekit::readPlanTask(plan.contents, options.plan, options.task);
   if (!read.task) {
     printError(bulgekit::firstError(read.diagnostics)->message);
     return kExitUsage;
@@ -152,8 +152,9 @@ int runRebake(const RebakeOptions& options) {
 
   if (!options.plan.empty()) {
     const std::string text = bulgekit::writePlan(scan.targets, settings);
-    if (std::string error = bulgekit::writeFileAtomically(options.plan, text); !error.empty()) {
-      printError(error);
+    if (const bulgekit::Status written = bulgekit::writeFileAtomically(options.plan, text);
+        !written.ok()) {
+      printError(written.message());
       return kExitUsage;
     }
     if (options.json) {

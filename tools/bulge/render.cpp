@@ -92,11 +92,11 @@ int runRender(const RenderCommandOptions& options) {
   const bulgekit::SceneRenderResult result = bulgekit::renderScene(document, *catalogue, render);
   printDiagnostics(options.scene, result.diagnostics);
   if (!result.ok()) return kExitFaulty;
-  const std::string error = bulgekit::writeFileAtomically(
+  const bulgekit::Status written = bulgekit::writeFileAtomically(
       options.output,
       std::string_view(reinterpret_cast<const char*>(result.png.data()), result.png.size()));
-  if (!error.empty()) {
-    printError(error);
+  if (!written.ok()) {
+    printError(written.message());
     return kExitUsage;
   }
   std::cout << "wrote " << options.output << " (" << result.vertices << " vertices";
