@@ -240,17 +240,17 @@ class BULGEKIT_PT_bone(bpy.types.Panel):
 
 classes = (BULGEKIT_OT_assign, BULGEKIT_OT_unassign, BULGEKIT_OT_reload, BULGEKIT_PT_bone)
 
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
+
 
 def register():
     bpy.types.Scene.bulgekit_project = bpy.props.StringProperty(
         name="Project", subtype="DIR_PATH", default="",
         description="The bulgekit project (the folder holding misc_data/bulge_types); "
                     "empty: found at or above the .blend file")
-    for c in classes:
-        bpy.utils.register_class(c)
+    _register_classes()
 
 
 def unregister():
-    for c in reversed(classes):
-        bpy.utils.unregister_class(c)
+    _unregister_classes()
     del bpy.types.Scene.bulgekit_project

@@ -128,14 +128,14 @@ def _menu_import(self, context):
 
 classes = (BULGEKIT_OT_bake, BULGEKIT_OT_import_bake)
 
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
+
 
 def register():
-    for c in classes:
-        bpy.utils.register_class(c)
+    _register_classes()
     bpy.types.TOPBAR_MT_file_import.append(_menu_import)
 
 
 def unregister():
     bpy.types.TOPBAR_MT_file_import.remove(_menu_import)
-    for c in reversed(classes):
-        bpy.utils.unregister_class(c)
+    _unregister_classes()

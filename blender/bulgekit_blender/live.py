@@ -279,12 +279,4 @@ class BULGEKIT_PT_live(bpy.types.Panel):
 
 classes = (BULGEKIT_OT_set_mode, BULGEKIT_OT_make_live, BULGEKIT_PT_live)
 
-
-def register():
-    for c in classes:
-        bpy.utils.register_class(c)
-
-
-def unregister():
-    for c in reversed(classes):
-        bpy.utils.unregister_class(c)
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -47,9 +47,4 @@ def find_bulge(context, project=None):
     return None
 
 
-def register():
-    bpy.utils.register_class(BulgekitPreferences)
-
-
-def unregister():
-    bpy.utils.unregister_class(BulgekitPreferences)
+register, unregister = bpy.utils.register_classes_factory((BulgekitPreferences,))
