@@ -90,20 +90,18 @@ EditReport commit(Catalogue& catalogue, Catalogue edited, std::int32_t code,
 }
 
 struct SectionAt {
-  std::optional<std::string> error;
+  Status status;
   std::size_t definition = 0;
   std::size_t section = 0;
 };
 
 SectionAt findSection(const Catalogue& catalogue, std::int32_t code, std::int64_t angle) {
   SectionAt at;
-  if (const Status why = checkAngle(angle); !why.ok()) {
-    at.error = std::string(why.message());
-    return at;
-  }
+  at.status = checkAngle(angle);
+  if (!at.status.ok()) return at;
   const std::optional<std::size_t> index = indexOf(catalogue, code);
   if (!index) {
-    at.error = notFound(code).diagnostics.front().message;
+    at.status.diagnostics = notFound(code).diagnostics;
     return at;
   }
   at.definition = *index;
@@ -118,8 +116,8 @@ SectionAt findSection(const Catalogue& catalogue, std::int32_t code, std::int64_
   for (const Section& section : definition.sections) {
     angles += fmt::format("{}{}", angles.empty() ? "" : ", ", section.angle);
   }
-  at.error = fmt::format("{} has no section at angle {}; its sections are at {}",
-                         describe(definition), angle, angles);
+  at.status = errorStatus(fmt::format("{} has no section at angle {}; its sections are at {}",
+                                      describe(definition), angle, angles));
   return at;
 }
 
@@ -133,10 +131,11 @@ std::string noKeypoint(const Definition& definition, const Section& section, std
 SectionAt findKeypoint(const Catalogue& catalogue, std::int32_t code, std::int64_t angle,
                        std::size_t index) {
   SectionAt at = findSection(catalogue, code, angle);
-  if (at.error) return at;
+  if (!at.status.ok()) return at;
   const Definition& definition = catalogue.definitions[at.definition];
   const Section& section = definition.sections[at.section];
-  if (index >= section.keypoints.size()) at.error = noKeypoint(definition, section, index);
+  if (index >= section.keypoints.size())
+    at.status = errorStatus(noKeypoint(definition, section, index));
   return at;
 }
 
@@ -310,7 +309,7 @@ EditReport setSection(Catalogue& catalogue, std::int32_t code, std::int64_t angl
 
 EditReport removeSection(Catalogue& catalogue, std::int32_t code, std::int64_t angle) {
   const SectionAt at = findSection(catalogue, code, angle);
-  if (at.error) return failure(*at.error);
+  if (!at.status.ok()) return failure(at.status);
   const Definition& definition = catalogue.definitions[at.definition];
   if (definition.sections.size() == 1) {
     return failure(fmt::format(
@@ -327,7 +326,7 @@ EditReport removeSection(Catalogue& catalogue, std::int32_t code, std::int64_t a
 EditReport setKeypoint(Catalogue& catalogue, std::int32_t code, std::int64_t angle,
                        std::size_t index, Keypoint keypoint) {
   const SectionAt at = findKeypoint(catalogue, code, angle, index);
-  if (at.error) return failure(*at.error);
+  if (!at.status.ok()) return failure(at.status);
   Catalogue edited = catalogue;
   edited.definitions[at.definition].sections[at.section].keypoints[index] = keypoint;
   return commit(catalogue, std::move(edited), code);
@@ -336,7 +335,7 @@ EditReport setKeypoint(Catalogue& catalogue, std::int32_t code, std::int64_t ang
 EditReport addKeypoint(Catalogue& catalogue, std::int32_t code, std::int64_t angle,
                        Keypoint keypoint, std::optional<std::size_t> index) {
   const SectionAt at = findSection(catalogue, code, angle);
-  if (at.error) return failure(*at.error);
+  if (!at.status.ok()) return failure(at.status);
   const Definition& definition = catalogue.definitions[at.definition];
   const Section& section = definition.sections[at.section];
   if (index && *index > section.keypoints.size()) {
@@ -355,7 +354,7 @@ EditReport addKeypoint(Catalogue& catalogue, std::int32_t code, std::int64_t ang
 EditReport removeKeypoint(Catalogue& catalogue, std::int32_t code, std::int64_t angle,
                           std::size_t index) {
   const SectionAt at = findKeypoint(catalogue, code, angle, index);
-  if (at.error) return failure(*at.error);
+  if (!at.status.ok()) return failure(at.status);
   Catalogue edited = catalogue;
   std::vector<Keypoint>& keypoints =
       edited.definitions[at.definition].sections[at.section].keypoints;
