@@ -121,7 +121,7 @@ EditSummary editProject(const Project& project, const py::function& fn,
   if (!result.ok()) {
     const py::object& type = result.status == EditStatus::kFailed ? exceptions().catalogue_error
                                                                   : exceptions().edit_error;
-    raise(type, result.message);
+    raise(type, result.diagnostics);
   }
   return {statusName(result.status), result.warnings, result.load.read.diagnostics,
           result.preserved_skipped};
@@ -169,7 +169,7 @@ void bindProject(py::module_& m) {
           "load",
           [](const Project& p) {
             LoadResult load = loadCatalogue(projectCatalogue(p));
-            if (!load.ok()) raise(exceptions().catalogue_error, load.error->message);
+            if (!load.ok()) raise(exceptions().catalogue_error, load.diagnostics);
             return load.read;
           },
           "Loads the catalogue as every `bulge` command does: the default is installed when "
@@ -194,7 +194,7 @@ void bindProject(py::module_& m) {
       "find_project",
       [](std::optional<fs::path> project_dir, std::optional<fs::path> start) {
         ProjectLookup lookup = findProject(query(std::move(project_dir), std::move(start)));
-        if (!lookup.ok()) raise(exceptions().project_error, lookup.error);
+        if (!lookup.ok()) raise(exceptions().project_error, lookup.diagnostics);
         return *lookup.project;
       },
       py::arg("project_dir") = py::none(), py::arg("start") = py::none(),
@@ -204,7 +204,7 @@ void bindProject(py::module_& m) {
       "init_project",
       [](const fs::path& dir) {
         InitResult init = initProject(dir);
-        if (!init.ok()) raise(exceptions().project_error, init.error->message);
+        if (!init.ok()) raise(exceptions().project_error, init.diagnostics);
         return init.project;
       },
       py::arg("dir"), "Makes `dir` a project (as `bulge init`); what exists is left as it is.");

@@ -6,6 +6,9 @@
 #include <pybind11/pybind11.h>
 
 #include <string>
+#include <vector>
+
+#include "bulgekit/diagnostic.h"
 
 namespace bulgekit::python {
 
@@ -23,6 +26,9 @@ const Exceptions& exceptions();
 
 // Raises `type` (one of exceptions()) with `message`.
 [[noreturn]] void raise(const pybind11::object& type, const std::string& message);
+// Raises `type` with the message of the first error among `diagnostics` (docs/house-style.md,
+// "Results"): a failed result of the library.
+[[noreturn]] void raise(const pybind11::object& type, const std::vector<Diagnostic>& diagnostics);
 
 void bindCatalogue(pybind11::module_& module);
 void bindProject(pybind11::module_& module);

@@ -20,6 +20,11 @@ void raise(const py::object& type, const std::string& message) {
   throw py::error_already_set();
 }
 
+void raise(const py::object& type, const std::vector<Diagnostic>& diagnostics) {
+  const Diagnostic* error = firstError(diagnostics);
+  raise(type, error != nullptr ? error->message : std::string());
+}
+
 }  // namespace bulgekit::python
 
 PYBIND11_MODULE(bulgekit, module) {

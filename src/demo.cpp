@@ -18,13 +18,13 @@ DemoResult runDemo(const std::filesystem::path& dir) {
   DemoResult result;
   InitResult init = initProject(dir);
   if (!init.ok()) {
-    result.diagnostics.push_back(errorDiagnostic(init.error->message));
+    result.diagnostics = std::move(init.diagnostics);
     return result;
   }
   result.project = init.project.root;
   LoadResult load = loadCatalogue(projectCatalogue(init.project));
   if (!load.ok()) {
-    result.diagnostics.push_back(errorDiagnostic(load.error->message));
+    result.diagnostics = std::move(load.diagnostics);
     return result;
   }
   const Catalogue& catalogue = load.read.catalogue;

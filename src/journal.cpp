@@ -100,7 +100,8 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
 
   result.load = loadLockedCatalogue(file, locks.of(file, project));
   if (!result.load.ok()) {
-    return failed(result.load.error->message, result.load.error->error_number);
+    const Diagnostic& error = *firstError(result.load.diagnostics);
+    return failed(error.message, error.error_number);
   }
   result.catalogue = result.load.read.catalogue;
   if (!insideProject(storedPath(project, file.path))) {
@@ -243,7 +244,8 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   posix::AtomicWrite journal_write;
   const std::string journal_text = journalText(journal);
   journal_write.bytes = journal_text;
-  if (auto error = writeError(posix::writeFileAtomically(journalPath(project), journal_write))) {
+  if (auto error = writeError(posix::writeFileAtomically(journalPath(project), journal_write),
+                              journalPath(project))) {
     return abandon(fmt::format("cannot write the journal: {}; nothing was changed", error->message),
                    error->error_number);
   }

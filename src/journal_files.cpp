@@ -22,6 +22,7 @@
 
 #include "journal_impl.h"
 #include "quoting.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -31,8 +32,8 @@ std::string errnoText(int error) {
   return std::generic_category().message(error);
 }
 
-ProjectError systemError(std::string what, int error) {
-  return ProjectError{fmt::format("{}: {}", what, errnoText(error)), error};
+Diagnostic systemError(std::string what, int error, const fs::path& file) {
+  return errorDiagnostic(fmt::format("{}: {}", what, errnoText(error)), file.string(), error);
 }
 
 JournalFaults journalFaults() {
@@ -109,37 +110,36 @@ mode_t modeOf(const fs::path& path, mode_t otherwise) {
   return otherwise;
 }
 
-std::optional<ProjectError> writeError(const posix::WriteResult& written) {
+std::optional<Diagnostic> writeError(const posix::WriteResult& written, const fs::path& file) {
   if (written.ok()) return std::nullopt;
-  return ProjectError{written.error, written.error_number};
+  return errorDiagnostic(written.error, file.string(), written.error_number);
 }
 
 // Writes a new file that nobody else can have made, with `mode`, through the
 // one atomic writer (docs/projects.md, "One atomic writer"): its temporary is
 // linked into place, which fails when the name exists.
-std::optional<ProjectError> writeNewFile(const fs::path& path, std::string_view bytes,
-                                         mode_t mode) {
+std::optional<Diagnostic> writeNewFile(const fs::path& path, std::string_view bytes, mode_t mode) {
   posix::AtomicWrite write;
   write.bytes = bytes;
   write.replace = false;
   write.new_file_mode = mode & 07777;
   const posix::WriteResult written = posix::writeFileAtomically(path, write);
-  if (auto error = writeError(written)) return error;
+  if (auto error = writeError(written, path)) return error;
   if (!written.created) {
-    return systemError(fmt::format("cannot create {}", quoted(path)), EEXIST);
+    return systemError(fmt::format("cannot create {}", quoted(path)), EEXIST, path);
   }
   return std::nullopt;
 }
 
 // The catalogue file, as a save writes it: the previous content becomes
 // NAME.bak first, so the .bak is the version before, as after every save.
-std::optional<ProjectError> writeCatalogueBytes(const fs::path& real, std::string_view bytes,
-                                                std::string_view previous) {
+std::optional<Diagnostic> writeCatalogueBytes(const fs::path& real, std::string_view bytes,
+                                              std::string_view previous) {
   posix::AtomicWrite write;
   write.bytes = bytes;
   write.backup_path = real.parent_path() / (real.filename().string() + ".bak");
   write.backup_bytes = previous;
-  return writeError(posix::writeFileAtomically(real, write));
+  return writeError(posix::writeFileAtomically(real, write), real);
 }
 
 fs::path realCatalogue(const fs::path& path) {

@@ -30,7 +30,9 @@ inline constexpr std::string_view kJournalDisplay = "misc_data/.bulge_journal";
 // --- the file layer (journal_files.cpp) --------------------------------------------
 
 [[nodiscard]] std::string errnoText(int error);
-[[nodiscard]] ProjectError systemError(std::string what, int error);
+// An error about `file` (when given): `what` and the text of errno `error`, with that errno.
+[[nodiscard]] Diagnostic systemError(std::string what, int error,
+                                     const std::filesystem::path& file = {});
 
 // The fault-injection items of this layer (docs/projects.md), read at every edit.
 struct JournalFaults {
@@ -63,16 +65,17 @@ struct Bytes {
 [[nodiscard]] std::optional<int> fsyncFolder(const std::filesystem::path& dir);
 // The permission bits of `path`, or `otherwise` when it cannot be looked at.
 [[nodiscard]] mode_t modeOf(const std::filesystem::path& path, mode_t otherwise);
-[[nodiscard]] std::optional<ProjectError> writeError(const posix::WriteResult& written);
+[[nodiscard]] std::optional<Diagnostic> writeError(const posix::WriteResult& written,
+                                                   const std::filesystem::path& file);
 // Writes a new file that nobody else can have made, with `mode`, through the one atomic writer
 // (docs/projects.md, "One atomic writer"): its temporary is linked into place, which fails when
 // the name exists.
-[[nodiscard]] std::optional<ProjectError> writeNewFile(const std::filesystem::path& path,
-                                                       std::string_view bytes, mode_t mode);
+[[nodiscard]] std::optional<Diagnostic> writeNewFile(const std::filesystem::path& path,
+                                                     std::string_view bytes, mode_t mode);
 // The catalogue file, as a save writes it: the previous content becomes NAME.bak first.
-[[nodiscard]] std::optional<ProjectError> writeCatalogueBytes(const std::filesystem::path& real,
-                                                              std::string_view bytes,
-                                                              std::string_view previous);
+[[nodiscard]] std::optional<Diagnostic> writeCatalogueBytes(const std::filesystem::path& real,
+                                                            std::string_view bytes,
+                                                            std::string_view previous);
 // The file a catalogue path names, its symbolic link followed.
 [[nodiscard]] std::filesystem::path realCatalogue(const std::filesystem::path& path);
 // The content state of `path`; an unreadable file gets a state that matches nothing.
@@ -127,16 +130,15 @@ struct ProjectLocks {
 };
 
 // Takes the project's lock, and `also`'s when it is another catalogue.
-[[nodiscard]] std::optional<ProjectError> lockProject(const Project& project,
-                                                      const CatalogueFile* also,
-                                                      ProjectLocks& locks);
+[[nodiscard]] std::optional<Diagnostic> lockProject(const Project& project,
+                                                    const CatalogueFile* also, ProjectLocks& locks);
 
 struct Applied {
   bool finished = false;
   bool rolled_back = false;
   std::vector<std::string> notes;
-  std::optional<ProjectError> error;  // neither worked; the journal must stay
-  std::string why;                    // why it was rolled back
+  std::optional<Diagnostic> error;  // neither worked; the journal must stay
+  std::string why;                  // why it was rolled back
 };
 
 // Finishes the journal's edit where every file is still on its old or its new content and every

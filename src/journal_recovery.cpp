@@ -22,6 +22,7 @@
 
 #include "journal_impl.h"
 #include "quoting.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -47,7 +48,7 @@ Applied rollBack(const Project& project, const Journal& journal, std::string why
     if (sameContent(now, scene.after)) {
       if (scene.create) {
         if (::unlink(path.c_str()) != 0 && errno != ENOENT) {
-          out.error = systemError(fmt::format("cannot remove {}", quoted(path)), errno);
+          out.error = systemError(fmt::format("cannot remove {}", quoted(path)), errno, path);
           continue;
         }
         out.notes.push_back(fmt::format("removed {}, which the edit had created", scene.path));
@@ -62,7 +63,8 @@ Applied rollBack(const Project& project, const Journal& journal, std::string why
       }
       if (::rename(old_file.c_str(), path.c_str()) != 0) {
         out.error = systemError(
-            fmt::format("cannot rename {} back over {}", quoted(old_file), quoted(path)), errno);
+            fmt::format("cannot rename {} back over {}", quoted(old_file), quoted(path)), errno,
+            path);
         continue;
       }
       out.notes.push_back(fmt::format("restored {}", scene.path));
@@ -145,12 +147,16 @@ std::vector<std::string> sweepLeftovers(const Project& project) {
 
 }  // namespace
 
-std::optional<ProjectError> lockProject(const Project& project, const CatalogueFile* also,
-                                        ProjectLocks& locks) {
+std::optional<Diagnostic> lockProject(const Project& project, const CatalogueFile* also,
+                                      ProjectLocks& locks) {
   const CatalogueFile own = projectCatalogue(project);
-  if (auto error = lockCatalogue(own, locks.project)) return error;
+  if (Status locked = lockCatalogue(own, locks.project); !locked.ok()) {
+    return *firstError(locked.diagnostics);
+  }
   if (also != nullptr && catalogueLockPath(*also) != catalogueLockPath(own)) {
-    if (auto error = lockCatalogue(*also, locks.catalogue)) return error;
+    if (Status locked = lockCatalogue(*also, locks.catalogue); !locked.ok()) {
+      return *firstError(locked.diagnostics);
+    }
   }
   return std::nullopt;
 }
@@ -191,9 +197,9 @@ Applied applyJournal(const Project& project, const Journal& journal, const Journ
   };
   maybeExit();
   if (catalogue_at == Where::kOld && journal.old_catalogue != journal.new_catalogue) {
-    std::optional<ProjectError> error;
+    std::optional<Diagnostic> error;
     if (faults.catalogue_write_fail) {
-      error = systemError(fmt::format("cannot write {}", quoted(catalogue)), ENOSPC);
+      error = systemError(fmt::format("cannot write {}", quoted(catalogue)), ENOSPC, catalogue);
     } else {
       error = writeCatalogueBytes(catalogue, journal.new_catalogue, journal.old_catalogue);
     }
@@ -216,8 +222,8 @@ Applied applyJournal(const Project& project, const Journal& journal, const Journ
       result = ::rename(new_file.c_str(), path.c_str());
     }
     if (result != 0) {
-      const ProjectError error = systemError(
-          fmt::format("cannot put the new content of {} in place", quoted(path)), errno);
+      const Diagnostic error = systemError(
+          fmt::format("cannot put the new content of {} in place", quoted(path)), errno, path);
       return rollBack(project, journal, error.message);
     }
     folders.insert(path.parent_path());
@@ -255,17 +261,19 @@ RecoveryReport recoverLocked(const Project& project, const CatalogueFile* edited
   if (bytes.error != 0) {
     report.found = true;
     report.error =
-        systemError(fmt::format("cannot read the journal {}", quoted(path)), bytes.error);
+        systemError(fmt::format("cannot read the journal {}", quoted(path)), bytes.error, path);
     return report;
   }
   if (bytes.exists) {
     report.found = true;
     ParsedJournal parsed = parseJournal(bytes.bytes);
     if (!parsed.journal) {
-      report.error = ProjectError{fmt::format(
-          "the journal {} of an interrupted edit cannot be used: {}; nothing was changed; move it "
-          "aside once you have checked the catalogue and the scenes by hand",
-          quoted(path), parsed.error)};
+      report.error = errorDiagnostic(
+          fmt::format("the journal {} of an interrupted edit cannot be used: {}; nothing was "
+                      "changed; move it aside once you have checked the catalogue and the scenes "
+                      "by hand",
+                      quoted(path), parsed.error),
+          path.string());
       return report;
     }
     const Journal& journal = *parsed.journal;
@@ -276,19 +284,19 @@ RecoveryReport recoverLocked(const Project& project, const CatalogueFile* edited
     const fs::path lock_path = catalogueLockPath(journal_catalogue);
     if (lock_path != catalogueLockPath(projectCatalogue(project)) &&
         (edited == nullptr || lock_path != catalogueLockPath(*edited))) {
-      if (auto error = lockCatalogue(journal_catalogue, extra)) {
-        report.error = std::move(error);
+      if (Status locked = lockCatalogue(journal_catalogue, extra); !locked.ok()) {
+        report.error = *firstError(locked.diagnostics);
         return report;
       }
     }
     Applied applied = applyJournal(project, journal, JournalFaults{});
     report.notes = applied.notes;
     if (applied.error) {
-      report.error = ProjectError{
-          fmt::format("the interrupted edit \"{}\" could be neither finished nor undone: {}; the "
-                      "journal {} is kept and the next bulge command tries again",
-                      journal.description, applied.error->message, quoted(path)),
-          applied.error->error_number};
+      report.error = *applied.error;
+      report.error->message = fmt::format(
+          "the interrupted edit \"{}\" could be neither finished nor undone: {}; the "
+          "journal {} is kept and the next bulge command tries again",
+          journal.description, applied.error->message, quoted(path));
     } else if (applied.finished) {
       report.finished = true;
       report.notes.insert(

@@ -16,6 +16,7 @@
 #include "posix_file.h"
 #include "project_files.h"
 #include "quoting.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -94,17 +95,20 @@ Target targetOf(const fs::path& path) {
 // Checked before any lock is taken or any file made beside the target: a
 // catalogue that is a FIFO, a device or a folder (or a link to one) is refused
 // at once, so nothing waits on it and nothing appears beside a device.
-std::optional<ProjectError> refuseUnusable(const Target& target) {
-  if (!target.error.empty()) return ProjectError{target.error, EPERM};
+std::optional<Diagnostic> refuseUnusable(const Target& target) {
+  if (!target.error.empty()) return errorDiagnostic(target.error, target.file.string(), EPERM);
   const posix::PathKind kind = posix::pathKind(target.file);
-  if (!kind.error.empty()) return ProjectError{kind.error, kind.error_number};
+  if (!kind.error.empty()) {
+    return errorDiagnostic(kind.error, target.file.string(), kind.error_number);
+  }
   if (kind.exists && !kind.regular) {
     const std::string why =
         S_ISDIR(kind.status.st_mode)
             ? std::string("it is a folder")
             : fmt::format("it is {}, not a regular file", posix::fileKind(kind.status.st_mode));
-    return ProjectError{fmt::format("cannot use {} as a catalogue: {}", quoted(target.file), why),
-                        0};
+    return errorDiagnostic(
+        fmt::format("cannot use {} as a catalogue: {}", quoted(target.file), why),
+        target.file.string());
   }
   return std::nullopt;
 }
@@ -115,7 +119,7 @@ class FileLock {
  public:
   // Fails only when no lock file can be opened at all; an existing lock file in
   // a read-only folder is locked through a read-only descriptor.
-  [[nodiscard]] std::optional<ProjectError> acquire(const fs::path& lock_path) {
+  [[nodiscard]] std::optional<Diagnostic> acquire(const fs::path& lock_path) {
     // The lock file is ours: never opened through a link, never a FIFO or a device.
     constexpr int kOwn = O_NOFOLLOW | O_NONBLOCK | O_NOCTTY;
     fd_ = UniqueFd(openRetrying(lock_path.c_str(), O_RDWR | O_CREAT | kOwn, kNewFileMode));
@@ -124,21 +128,23 @@ class FileLock {
       fd_ = UniqueFd(openRetrying(lock_path.c_str(), O_RDONLY | kOwn));
       if (!fd_.valid()) {
         return projectSystemError(fmt::format("cannot create the lock file {}", quoted(lock_path)),
-                                  create_error == ELOOP || errno == ELOOP ? ELOOP : create_error);
+                                  create_error == ELOOP || errno == ELOOP ? ELOOP : create_error,
+                                  lock_path);
       }
     }
     struct stat st {};
     if (::fstat(fd_.get(), &st) != 0 || !S_ISREG(st.st_mode)) {
       fd_ = UniqueFd();
-      return ProjectError{
+      return errorDiagnostic(
           fmt::format("cannot use the lock file {}: it is not a regular file", quoted(lock_path)),
-          0};
+          lock_path.string());
     }
     while (::flock(fd_.get(), LOCK_EX) != 0) {
       if (errno != EINTR) {
         const int error = errno;
         fd_ = UniqueFd();
-        return projectSystemError(fmt::format("cannot lock {}", quoted(lock_path)), error);
+        return projectSystemError(fmt::format("cannot lock {}", quoted(lock_path)), error,
+                                  lock_path);
       }
     }
     return std::nullopt;
@@ -161,9 +167,9 @@ bool sameContent(const LoadedState& a, const LoadedState& b) {
   return a.exists == b.exists && a.size == b.size && a.hash == b.hash;
 }
 
-std::optional<ProjectError> writeError(const posix::WriteResult& written) {
+std::optional<Diagnostic> writeError(const posix::WriteResult& written, const fs::path& file) {
   if (written.ok()) return std::nullopt;
-  return ProjectError{written.detail, written.error_number};
+  return errorDiagnostic(written.detail, file.string(), written.error_number);
 }
 
 std::string errlogLine(const CatalogueFile& file, std::string message) {
@@ -176,14 +182,14 @@ std::string errlogLine(const CatalogueFile& file, std::string message) {
 // Installs the default catalogue where none is, never replacing a catalogue
 // that appeared meanwhile (a lock-less loader in a folder whose lock file
 // cannot be made).
-std::optional<ProjectError> installDefault(const Target& target) {
+std::optional<Diagnostic> installDefault(const Target& target) {
   posix::AtomicWrite write;
   write.bytes = defaultCatalogueText();
   write.replace = false;
-  if (auto error = writeError(posix::writeFileAtomically(target.file, write))) {
-    return ProjectError{fmt::format("cannot install the default catalogue at {}: {}",
-                                    quoted(target.file), error->message),
-                        error->error_number};
+  if (auto error = writeError(posix::writeFileAtomically(target.file, write), target.file)) {
+    error->message = fmt::format("cannot install the default catalogue at {}: {}",
+                                 quoted(target.file), error->message);
+    return error;
   }
   return std::nullopt;
 }
@@ -198,21 +204,24 @@ LoadResult loadAt(const CatalogueFile& file, const Target& target, bool locked) 
                                                  removed.filename().string())));
     }
   }
+  std::optional<Diagnostic> error;
   FileBytes bytes = readBytes(target.file);
   if (!bytes.error && !bytes.exists && file.install_default) {
-    if (auto error = installDefault(target)) {
-      result.error = std::move(error);
-    } else {
+    error = installDefault(target);
+    if (!error) {
       result.installed_default = true;
       log.push_back(errlogLine(file, "the file was missing; installed the default catalogue"));
       bytes = readBytes(target.file);
     }
   }
-  if (!result.error && bytes.error) result.error = std::move(bytes.error);
-  if (!result.error && !bytes.exists) {
-    result.error = projectSystemError(fmt::format("cannot read {}", quoted(target.file)), ENOENT);
+  if (!error && bytes.error) error = std::move(bytes.error);
+  if (!error && !bytes.exists) {
+    error =
+        projectSystemError(fmt::format("cannot read {}", quoted(target.file)), ENOENT, target.file);
   }
-  if (!result.error) {
+  if (error) {
+    result.diagnostics.push_back(std::move(*error));
+  } else {
     result.state = stateOf(bytes);
     result.read = readCatalogue(std::make_shared<const std::string>(std::move(bytes.bytes)));
     for (const Diagnostic& diagnostic : result.read.diagnostics) {
@@ -220,40 +229,47 @@ LoadResult loadAt(const CatalogueFile& file, const Target& target, bool locked) 
     }
   }
   // What was removed or installed is recorded even when the read then failed.
-  if (file.errlog && !log.empty()) result.errlog_error = appendErrlog(*file.errlog, log);
+  // An errlog that cannot be appended to is a warning: the load itself succeeded.
+  if (file.errlog && !log.empty()) {
+    for (Diagnostic& failed : appendErrlog(*file.errlog, log).diagnostics) {
+      failed.severity = Severity::kWarning;
+      result.diagnostics.push_back(std::move(failed));
+    }
+  }
   return result;
 }
 
 SaveResult saveAt(const CatalogueFile& file, const Target& target, const Catalogue& catalogue,
                   const LoadedState& expected) {
   SaveResult result;
-  auto failWith = [&](SaveStatus status, ProjectError error) {
+  auto failWith = [&](SaveStatus status, Diagnostic error) {
     result.status = status;
-    result.error = std::move(error);
+    result.diagnostics.push_back(std::move(error));
     return result;
   };
   if (auto why = checkCatalogue(catalogue)) {
     return failWith(SaveStatus::kInvalid,
-                    ProjectError{fmt::format("refusing to save {}: {}", file.display_name, *why)});
+                    errorDiagnostic(fmt::format("refusing to save {}: {}", file.display_name, *why),
+                                    target.file.string()));
   }
   const FileBytes current = readBytes(target.file);
   if (current.error) return failWith(SaveStatus::kFailed, *current.error);
   if (!sameContent(stateOf(current), expected)) {
     return failWith(
         SaveStatus::kStale,
-        ProjectError{fmt::format("{} changed on disk since it was read; reload and try again",
-                                 file.display_name)});
+        errorDiagnostic(fmt::format("{} changed on disk since it was read; reload and try again",
+                                    file.display_name),
+                        target.file.string()));
   }
 
   posix::WriteResult written;
-  auto unchanged = [&](const ProjectError& cause) {
+  auto unchanged = [&](Diagnostic cause) {
     // A failed final rename leaves the old file, with a .bak that now equals it.
     const std::string kept = !current.exists          ? "nothing was written"
                              : written.backup_written ? "the old file is unchanged"
                                                       : "the old file and its .bak are unchanged";
-    return ProjectError{
-        fmt::format("cannot save {}: {}; {}", quoted(target.file), cause.message, kept),
-        cause.error_number};
+    cause.message = fmt::format("cannot save {}: {}; {}", quoted(target.file), cause.message, kept);
+    return cause;
   };
 
   const std::string text = writeEditedCatalogue(catalogue);
@@ -264,7 +280,9 @@ SaveResult saveAt(const CatalogueFile& file, const Target& target, const Catalog
     write.backup_bytes = current.bytes;
   }
   written = posix::writeFileAtomically(target.file, write);
-  if (auto error = writeError(written)) return failWith(SaveStatus::kFailed, unchanged(*error));
+  if (auto error = writeError(written, target.file)) {
+    return failWith(SaveStatus::kFailed, unchanged(std::move(*error)));
+  }
   result.warnings = std::move(written.warnings);
 
   result.status = SaveStatus::kSaved;
@@ -277,15 +295,17 @@ SaveResult saveAt(const CatalogueFile& file, const Target& target, const Catalog
 
 }  // namespace
 
-ProjectError projectSystemError(std::string what, int error) {
-  return ProjectError{fmt::format("{}: {}", what, errnoText(error)), error};
+Diagnostic projectSystemError(std::string what, int error, const fs::path& file) {
+  return errorDiagnostic(fmt::format("{}: {}", what, errnoText(error)), file.string(), error);
 }
 
 FileBytes readBytes(const fs::path& path, std::uint64_t max_bytes, posix::Links links) {
   FileBytes out;
   posix::RegularFileRead read = posix::readRegularFile(path, max_bytes, links);
   if (!read.contents) {
-    if (read.error_number != ENOENT) out.error = ProjectError{read.error, read.error_number};
+    if (read.error_number != ENOENT) {
+      out.error = errorDiagnostic(read.error, path.string(), read.error_number);
+    }
     return out;
   }
   out.exists = true;
@@ -301,9 +321,9 @@ ProjectLookup findProjectOfScene(const fs::path& scene) {
     lookup.project = Project{*root};
     lookup.source = ProjectSource::kScene;
   } else {
-    lookup.error = fmt::format(
+    lookup.diagnostics.push_back(errorDiagnostic(fmt::format(
         "no bulge project holds the scene {}: no misc_data/ folder in {} or any folder above it",
-        quoted(scene), quoted(folder));
+        quoted(scene), quoted(folder))));
   }
   return lookup;
 }
@@ -316,10 +336,11 @@ ProjectLookup findProject(const ProjectQuery& query) {
       lookup.project = Project{root};
       lookup.source = ProjectSource::kExplicit;
     } else {
-      lookup.error = fmt::format(
-          "--project {}: not a bulge project (it holds no misc_data/ folder); run `bulge init {}` "
-          "to make one",
-          quoted(root), root.string());
+      lookup.diagnostics.push_back(errorDiagnostic(
+          fmt::format("--project {}: not a bulge project (it holds no misc_data/ folder); run "
+                      "`bulge init {}` to make one",
+                      quoted(root), root.string()),
+          root.string()));
     }
     return lookup;
   }
@@ -339,10 +360,11 @@ ProjectLookup findProject(const ProjectQuery& query) {
       lookup.project = Project{root};
       lookup.source = ProjectSource::kEnvironment;
     } else {
-      lookup.error = fmt::format(
-          "{}={}: not a bulge project (it holds no misc_data/ folder); run `bulge init {}` to "
-          "make one",
-          kProjectEnvironment, environment, root.string());
+      lookup.diagnostics.push_back(errorDiagnostic(
+          fmt::format("{}={}: not a bulge project (it holds no misc_data/ folder); run `bulge "
+                      "init {}` to make one",
+                      kProjectEnvironment, environment, root.string()),
+          root.string()));
     }
     return lookup;
   }
@@ -358,10 +380,10 @@ ProjectLookup findProject(const ProjectQuery& query) {
                               quoted(absoluteNormal(start))));
   std::string searched;
   for (const std::string& item : tried) searched += (searched.empty() ? "" : ", and ") + item;
-  lookup.error = fmt::format(
-      "no bulge project found: --project not given, {} not set, {}; run `bulge init` to make one "
-      "here",
-      kProjectEnvironment, searched);
+  lookup.diagnostics.push_back(errorDiagnostic(
+      fmt::format("no bulge project found: --project not given, {} not set, {}; run `bulge init` "
+                  "to make one here",
+                  kProjectEnvironment, searched)));
   return lookup;
 }
 
@@ -396,7 +418,7 @@ CatalogueLookup resolveCatalogue(const std::optional<fs::path>& catalogue_overri
   } else if (project.ok()) {
     lookup.file = projectCatalogue(*project.project);
   } else {
-    lookup.error = project.error;
+    lookup.diagnostics = std::move(project.diagnostics);
   }
   return lookup;
 }
@@ -407,8 +429,9 @@ InitResult initProject(const fs::path& dir) {
   std::error_code ec;
   fs::create_directories(result.project.root, ec);
   if (ec) {
-    result.error = projectSystemError(fmt::format("cannot create {}", quoted(result.project.root)),
-                                      ec.value());
+    result.diagnostics.push_back(
+        projectSystemError(fmt::format("cannot create {}", quoted(result.project.root)), ec.value(),
+                           result.project.root));
     return result;
   }
   for (const auto& [folder, created] :
@@ -416,33 +439,30 @@ InitResult initProject(const fs::path& dir) {
         std::pair{result.project.wire(), &result.created_wire}}) {
     *created = fs::create_directory(folder, ec);
     if (ec || !isDirectory(folder)) {
-      result.error = projectSystemError(fmt::format("cannot create {}", quoted(folder)),
-                                        ec ? ec.value() : ENOTDIR);
+      result.diagnostics.push_back(projectSystemError(
+          fmt::format("cannot create {}", quoted(folder)), ec ? ec.value() : ENOTDIR, folder));
       return result;
     }
   }
   const CatalogueFile file = projectCatalogue(result.project);
   const Target target = targetOf(file.path);
   if (auto error = refuseUnusable(target)) {
-    result.error = std::move(error);
+    result.diagnostics.push_back(std::move(*error));
     return result;
   }
   // Looked at before locking, so that an existing project in a read-only folder inits fine.
   FileBytes existing = readBytes(target.file);
   if (!existing.error && existing.exists) return result;
   FileLock lock;
-  if (auto error = lock.acquire(target.lock())) {
-    result.error = std::move(error);
-    return result;
+  std::optional<Diagnostic> error = lock.acquire(target.lock());
+  if (!error) {
+    existing = readBytes(target.file);
+    error = existing.error;
   }
-  existing = readBytes(target.file);
-  if (existing.error) {
-    result.error = existing.error;
-    return result;
-  }
-  if (existing.exists) return result;
-  if (auto error = installDefault(target)) {
-    result.error = std::move(error);
+  if (!error && existing.exists) return result;
+  if (!error) error = installDefault(target);
+  if (error) {
+    result.diagnostics.push_back(std::move(*error));
     return result;
   }
   result.installed_default = true;
@@ -464,7 +484,7 @@ LoadResult loadCatalogue(const CatalogueFile& file) {
   const Target target = targetOf(file.path);
   if (auto error = refuseUnusable(target)) {
     LoadResult result;
-    result.error = std::move(error);
+    result.diagnostics.push_back(std::move(*error));
     return result;
   }
   // Saves replace the file by a rename, so a plain read needs no lock; the lock
@@ -487,14 +507,14 @@ SaveResult saveCatalogue(const CatalogueFile& file, const Catalogue& catalogue,
                          const LoadedState& expected) {
   const Target target = targetOf(file.path);
   FileLock lock;
-  std::optional<ProjectError> error = refuseUnusable(target);
+  std::optional<Diagnostic> error = refuseUnusable(target);
   if (!error) error = lock.acquire(target.lock());
   if (error) {
     SaveResult result;
     result.status = SaveStatus::kFailed;
-    result.error = ProjectError{fmt::format("cannot save {}: {}; the old file is unchanged",
-                                            quoted(target.file), error->message),
-                                error->error_number};
+    error->message = fmt::format("cannot save {}: {}; the old file is unchanged",
+                                 quoted(target.file), error->message);
+    result.diagnostics.push_back(std::move(*error));
     return result;
   }
   return saveAt(file, target, catalogue, expected);
@@ -510,20 +530,19 @@ EditResult editCatalogue(const CatalogueFile& file,
   EditResult result;
   const Target target = targetOf(file.path);
   FileLock lock;
-  std::optional<ProjectError> error = refuseUnusable(target);
+  std::optional<Diagnostic> error = refuseUnusable(target);
   if (!error) error = lock.acquire(target.lock());
   if (error) {
     result.status = EditStatus::kFailed;
-    result.message =
+    error->message =
         fmt::format("cannot edit {}: {}; nothing was changed", quoted(target.file), error->message);
-    result.error_number = error->error_number;
+    result.diagnostics.push_back(std::move(*error));
     return result;
   }
   result.load = loadAt(file, target, /*locked=*/true);
   if (!result.load.ok()) {
     result.status = EditStatus::kFailed;
-    result.message = result.load.error->message;
-    result.error_number = result.load.error->error_number;
+    result.diagnostics.push_back(*firstError(result.load.diagnostics));
     return result;
   }
   result.catalogue = result.load.read.catalogue;
@@ -533,7 +552,7 @@ EditResult editCatalogue(const CatalogueFile& file,
   const EditOutcome outcome = edit(edited);
   if (outcome.action == EditOutcome::Action::kRefuse) {
     result.status = EditStatus::kRefused;
-    result.message = outcome.message;
+    result.diagnostics.push_back(errorDiagnostic(outcome.message, target.file.string()));
     return result;
   }
   if (outcome.action == EditOutcome::Action::kKeep) {
@@ -542,7 +561,7 @@ EditResult editCatalogue(const CatalogueFile& file,
   }
   if (auto why = checkCatalogue(edited)) {
     result.status = EditStatus::kInvalid;
-    result.message = *why;
+    result.diagnostics.push_back(errorDiagnostic(*why, target.file.string()));
     return result;
   }
   // Rewriting identical bytes would only churn the .bak.
@@ -557,8 +576,7 @@ EditResult editCatalogue(const CatalogueFile& file,
   if (!saved.ok()) {
     result.status =
         saved.status == SaveStatus::kInvalid ? EditStatus::kInvalid : EditStatus::kFailed;
-    result.message = saved.error ? saved.error->message : std::string();
-    result.error_number = saved.error ? saved.error->error_number : 0;
+    result.diagnostics = std::move(saved.diagnostics);
     return result;
   }
   result.status = EditStatus::kSaved;
@@ -576,11 +594,11 @@ fs::path catalogueTarget(const CatalogueFile& file) {
   return targetOf(file.path).file;
 }
 
-std::optional<ProjectError> lockCatalogue(const CatalogueFile& file, CatalogueLock& lock) {
+Status lockCatalogue(const CatalogueFile& file, CatalogueLock& lock) {
   auto held = std::make_shared<FileLock>();
-  if (auto error = held->acquire(targetOf(file.path).lock())) return error;
+  if (auto error = held->acquire(targetOf(file.path).lock())) return statusOf(std::move(error));
   lock.held = std::move(held);
-  return std::nullopt;
+  return {};
 }
 
 LoadResult loadLockedCatalogue(const CatalogueFile& file, const CatalogueLock& lock) {

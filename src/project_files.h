@@ -16,11 +16,12 @@ namespace bulgekit {
 
 inline constexpr mode_t kNewFileMode = 0666;  // narrowed by the umask, as any editor's new file is
 
-// `what` and the text of errno `error`, with that errno.
-[[nodiscard]] ProjectError projectSystemError(std::string what, int error);
+// An error about `file`: `what` and the text of errno `error`, with that errno.
+[[nodiscard]] Diagnostic projectSystemError(std::string what, int error,
+                                            const std::filesystem::path& file);
 
 struct FileBytes {
-  std::optional<ProjectError> error;
+  std::optional<Diagnostic> error;
   bool exists = false;
   std::string bytes;
   struct stat st {};

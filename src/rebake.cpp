@@ -38,8 +38,8 @@ struct LoadedCatalogue {
 LoadedCatalogue loadProjectCatalogue(const std::filesystem::path& root) {
   LoadedCatalogue out;
   const LoadResult load = loadCatalogue(projectCatalogue(Project{root}));
-  if (load.error) {
-    out.error = errorDiagnostic(load.error->message);
+  if (!load.ok()) {
+    out.error = *firstError(load.diagnostics);
     return out;
   }
   out.catalogue = load.read.catalogue;
@@ -181,7 +181,8 @@ StaleScan findBakes(const std::vector<std::filesystem::path>& projects,
   for (const std::filesystem::path& dir : projects) {
     const ProjectLookup lookup = findProject(ProjectQuery{.project_dir = dir});
     if (!lookup.project) {
-      scan.diagnostics.push_back(errorDiagnostic(lookup.error));
+      scan.diagnostics.insert(scan.diagnostics.end(), lookup.diagnostics.begin(),
+                              lookup.diagnostics.end());
       continue;
     }
     const std::filesystem::path root = lookup.project->root;

@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "bulgekit/format.h"
+#include "status.h"
 
 namespace bulgekit::server {
 
@@ -40,7 +41,7 @@ const CatalogueStore::Snapshot& CatalogueStore::current() {
     return *snapshot;
   }
   LoadResult load = loadCatalogue(file);
-  if (!load.ok()) throw HttpError{500, load.error->message};
+  if (!load.ok()) throw HttpError{500, firstErrorMessage(load.diagnostics)};
   snapshot = Snapshot{load.state, std::move(load.read.catalogue), std::move(load.read.diagnostics)};
   return *snapshot;
 }
@@ -127,7 +128,8 @@ CatalogueStore::Applied CatalogueStore::applyEdit(
   std::optional<HttpError> refusal;
   const EditResult result = editCatalogue(file, checkedEdit(expected, apply, applied, refusal));
   if (refusal) throw std::move(*refusal);
-  finishEdit(result.status, result.message, result.catalogue, result.state, applied);
+  finishEdit(result.status, firstErrorMessage(result.diagnostics), result.catalogue, result.state,
+             applied);
   return applied;
 }
 

@@ -4,6 +4,7 @@
 #include <charconv>
 
 #include "server_api.h"
+#include "status.h"
 
 namespace bulgekit::server {
 
@@ -80,7 +81,7 @@ void errlog(Api& api, const httplib::Request& req, httplib::Response& res) {
     tail = value;
   }
   ErrlogLines lines = readErrlog(store.project.errlog(), tail);
-  if (!lines.ok()) throw HttpError{500, lines.error->message};
+  if (!lines.ok()) throw HttpError{500, firstErrorMessage(lines.diagnostics)};
   sendJson(res, 200, {{"lines", lines.lines}});
 }
 

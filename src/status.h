@@ -4,22 +4,33 @@
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "bulgekit/diagnostic.h"
 
 namespace bulgekit {
 
-// An error that is about no place in a text, about `file` when it is not empty.
-[[nodiscard]] inline Diagnostic errorDiagnostic(std::string message, std::string file = {}) {
+// An error that is about no place in a text, about `file` when it is not empty,
+// from a system call that failed with `error_number` when that is not 0.
+[[nodiscard]] inline Diagnostic errorDiagnostic(std::string message, std::string file = {},
+                                                int error_number = 0) {
   Diagnostic error;
   error.message = std::move(message);
   error.file = std::move(file);
+  error.error_number = error_number;
   return error;
 }
 
 // A Status holding one error, about `file` when it is not empty.
 [[nodiscard]] inline Status errorStatus(std::string message, std::string file = {}) {
   return Status{{errorDiagnostic(std::move(message), std::move(file))}};
+}
+
+// The first error's message among `diagnostics`, as Status::message() says it;
+// empty when there is none.
+[[nodiscard]] inline std::string firstErrorMessage(const std::vector<Diagnostic>& diagnostics) {
+  const Diagnostic* error = firstError(diagnostics);
+  return error != nullptr ? error->message : std::string();
 }
 
 // A Status holding `error` when there is one: for code that finds at most one.

@@ -364,13 +364,13 @@ TEST_F(FileIoTest, AFifoCatalogueIsRefusedBeforeAnyLockIsTaken) {
 
   const bulgekit::LoadResult loaded = bulgekit::loadCatalogue(file);
   ASSERT_FALSE(loaded.ok());
-  EXPECT_NE(loaded.error->message.find("it is a FIFO, not a regular file"), std::string::npos)
-      << loaded.error->message;
+  const std::string& load_error = bulgekit::testing::firstErrorOf(loaded.diagnostics).message;
+  EXPECT_NE(load_error.find("it is a FIFO, not a regular file"), std::string::npos) << load_error;
   const bulgekit::EditResult edited = bulgekit::editCatalogue(
       file, [](bulgekit::Catalogue&) { return bulgekit::EditOutcome::save(); });
   EXPECT_EQ(edited.status, bulgekit::EditStatus::kFailed);
-  EXPECT_NE(edited.message.find("it is a FIFO, not a regular file"), std::string::npos)
-      << edited.message;
+  const std::string& edit_error = bulgekit::testing::firstErrorOf(edited.diagnostics).message;
+  EXPECT_NE(edit_error.find("it is a FIFO, not a regular file"), std::string::npos) << edit_error;
   EXPECT_FALSE(fs::exists(project.miscData() / ".bulge_types.lock"));
   EXPECT_FALSE(fs::exists(project.miscData() / "bulge_types.bak"));
   EXPECT_TRUE(fs::is_fifo(project.catalogue()));
@@ -385,12 +385,12 @@ TEST_F(FileIoTest, AnErrlogLinkIsNeverWrittenThrough) {
   fs::remove(init.project.errlog());
   fs::create_symlink(elsewhere, init.project.errlog());
 
-  auto error = bulgekit::clearErrlog(init.project.errlog());
-  ASSERT_TRUE(error);
-  EXPECT_NE(error->message.find("it is a symbolic link"), std::string::npos) << error->message;
+  bulgekit::Status error = bulgekit::clearErrlog(init.project.errlog());
+  ASSERT_FALSE(error.ok());
+  EXPECT_NE(error.message().find("it is a symbolic link"), std::string::npos) << error.message();
   error = bulgekit::appendErrlog(init.project.errlog(), {"a line"});
-  ASSERT_TRUE(error);
-  EXPECT_NE(error->message.find("it is a symbolic link"), std::string::npos) << error->message;
+  ASSERT_FALSE(error.ok());
+  EXPECT_NE(error.message().find("it is a symbolic link"), std::string::npos) << error.message();
   const bulgekit::ErrlogLines lines = bulgekit::readErrlog(init.project.errlog());
   EXPECT_FALSE(lines.ok());
   EXPECT_EQ(readText(elsewhere), "not an errlog\n");
@@ -398,8 +398,8 @@ TEST_F(FileIoTest, AnErrlogLinkIsNeverWrittenThrough) {
   fs::remove(init.project.errlog());
   ASSERT_EQ(::mkfifo(init.project.errlog().c_str(), 0644), 0);
   error = bulgekit::clearErrlog(init.project.errlog());
-  ASSERT_TRUE(error);
-  EXPECT_NE(error->message.find("FIFO"), std::string::npos) << error->message;
+  ASSERT_FALSE(error.ok());
+  EXPECT_NE(error.message().find("FIFO"), std::string::npos) << error.message();
 }
 
 }  // namespace

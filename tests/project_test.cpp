@@ -28,6 +28,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using posix::kFaultEnvironment;
+using testing::firstErrorOf;
 using testing::readText;
 using testing::writeText;
 
@@ -196,7 +197,7 @@ TEST_F(ProjectTest, ExplicitDirComesFirst) {
   ::setenv("BULGE_PROJECT", b.root.c_str(), 1);
   const ProjectLookup found =
       findProject({.project_dir = a.root, .scene = c.wire() / "arm.glb", .start = c.root / "deep"});
-  ASSERT_TRUE(found.ok()) << found.error;
+  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
   EXPECT_EQ(found.project->root, a.root);
   EXPECT_EQ(found.source, ProjectSource::kExplicit);
 }
@@ -207,9 +208,13 @@ TEST_F(ProjectTest, ExplicitDirThatIsNoProjectIsAnErrorWithoutFallback) {
   ::setenv("BULGE_PROJECT", b.root.c_str(), 1);
   const ProjectLookup found = findProject({.project_dir = scratch_ / "plain"});
   ASSERT_FALSE(found.ok());
-  EXPECT_NE(found.error.find((scratch_ / "plain").string()), std::string::npos) << found.error;
-  EXPECT_NE(found.error.find("misc_data"), std::string::npos) << found.error;
-  EXPECT_NE(found.error.find("bulge init"), std::string::npos) << found.error;
+  EXPECT_NE(firstErrorOf(found.diagnostics).message.find((scratch_ / "plain").string()),
+            std::string::npos)
+      << firstErrorOf(found.diagnostics).message;
+  EXPECT_NE(firstErrorOf(found.diagnostics).message.find("misc_data"), std::string::npos)
+      << firstErrorOf(found.diagnostics).message;
+  EXPECT_NE(firstErrorOf(found.diagnostics).message.find("bulge init"), std::string::npos)
+      << firstErrorOf(found.diagnostics).message;
 }
 
 TEST_F(ProjectTest, EnvironmentComesBeforeTheWalkUp) {
@@ -218,20 +223,23 @@ TEST_F(ProjectTest, EnvironmentComesBeforeTheWalkUp) {
   fs::create_directories(a.root / "sub");
   ::setenv("BULGE_PROJECT", b.root.c_str(), 1);
   const ProjectLookup found = findProject({.start = a.root / "sub"});
-  ASSERT_TRUE(found.ok()) << found.error;
+  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
   EXPECT_EQ(found.project->root, b.root);
   EXPECT_EQ(found.source, ProjectSource::kEnvironment);
 
   ::setenv("BULGE_PROJECT", (scratch_ / "missing").c_str(), 1);
   const ProjectLookup bad = findProject({.start = a.root / "sub"});
   ASSERT_FALSE(bad.ok());
-  EXPECT_NE(bad.error.find("BULGE_PROJECT"), std::string::npos) << bad.error;
-  EXPECT_NE(bad.error.find((scratch_ / "missing").string()), std::string::npos) << bad.error;
+  EXPECT_NE(firstErrorOf(bad.diagnostics).message.find("BULGE_PROJECT"), std::string::npos)
+      << firstErrorOf(bad.diagnostics).message;
+  EXPECT_NE(firstErrorOf(bad.diagnostics).message.find((scratch_ / "missing").string()),
+            std::string::npos)
+      << firstErrorOf(bad.diagnostics).message;
 
   // An empty variable counts as unset.
   ::setenv("BULGE_PROJECT", "", 1);
   const ProjectLookup walked = findProject({.start = a.root / "sub"});
-  ASSERT_TRUE(walked.ok()) << walked.error;
+  ASSERT_TRUE(walked.ok()) << firstErrorOf(walked.diagnostics).message;
   EXPECT_EQ(walked.project->root, a.root);
 }
 
@@ -242,28 +250,28 @@ TEST_F(ProjectTest, WalkUpFindsTheNearestProject) {
   fs::create_directories(outer.root / "models" / "other");
 
   ProjectLookup found = findProject({.start = inner.root / "x" / "y"});
-  ASSERT_TRUE(found.ok()) << found.error;
+  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
   EXPECT_EQ(found.project->root, inner.root);
   EXPECT_EQ(found.source, ProjectSource::kWalkUp);
 
   found = findProject({.start = outer.root / "models" / "other"});
-  ASSERT_TRUE(found.ok()) << found.error;
+  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
   EXPECT_EQ(found.project->root, outer.root);
 
   found = findProject({.start = outer.root});
-  ASSERT_TRUE(found.ok()) << found.error;
+  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
   EXPECT_EQ(found.project->root, outer.root);
 
   // Without a start folder the walk begins at the current directory.
   fs::current_path(inner.root / "x");
   found = findProject();
-  ASSERT_TRUE(found.ok()) << found.error;
+  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
   EXPECT_EQ(found.project->root, inner.root);
 
   // A relative start is taken from the current directory too.
   fs::current_path(outer.root);
   found = findProject({.start = fs::path("models/other/")});
-  ASSERT_TRUE(found.ok()) << found.error;
+  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
   EXPECT_EQ(found.project->root, outer.root);
 }
 
@@ -275,9 +283,12 @@ TEST_F(ProjectTest, NoProjectFoundSaysWhereItSearched) {
   const ProjectLookup found = findProject({.start = nowhere});
   fs::remove_all(pattern);
   ASSERT_FALSE(found.ok());
-  EXPECT_NE(found.error.find(nowhere.string()), std::string::npos) << found.error;
-  EXPECT_NE(found.error.find("BULGE_PROJECT"), std::string::npos) << found.error;
-  EXPECT_NE(found.error.find("bulge init"), std::string::npos) << found.error;
+  EXPECT_NE(firstErrorOf(found.diagnostics).message.find(nowhere.string()), std::string::npos)
+      << firstErrorOf(found.diagnostics).message;
+  EXPECT_NE(firstErrorOf(found.diagnostics).message.find("BULGE_PROJECT"), std::string::npos)
+      << firstErrorOf(found.diagnostics).message;
+  EXPECT_NE(firstErrorOf(found.diagnostics).message.find("bulge init"), std::string::npos)
+      << firstErrorOf(found.diagnostics).message;
 }
 
 TEST_F(ProjectTest, SceneUsesItsOwnProject) {
@@ -288,22 +299,22 @@ TEST_F(ProjectTest, SceneUsesItsOwnProject) {
   ::setenv("BULGE_PROJECT", b.root.c_str(), 1);
 
   ProjectLookup found = findProject({.scene = a.wire() / "arm.glb", .start = c.root});
-  ASSERT_TRUE(found.ok()) << found.error;
+  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
   EXPECT_EQ(found.project->root, a.root);
   EXPECT_EQ(found.source, ProjectSource::kScene);
 
   found = findProjectOfScene(a.wire() / "arms" / "left.gltf");
-  ASSERT_TRUE(found.ok()) << found.error;
+  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
   EXPECT_EQ(found.project->root, a.root);
 
   // A scene outside every project falls back to the environment, then the walk up.
   fs::create_directories(scratch_ / "loose");
   found = findProject({.scene = scratch_ / "loose" / "x.glb", .start = c.root});
-  ASSERT_TRUE(found.ok()) << found.error;
+  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
   EXPECT_EQ(found.project->root, b.root);
   ::unsetenv("BULGE_PROJECT");
   found = findProject({.scene = scratch_ / "loose" / "x.glb", .start = c.root});
-  ASSERT_TRUE(found.ok()) << found.error;
+  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
   EXPECT_EQ(found.project->root, c.root);
   EXPECT_EQ(found.source, ProjectSource::kWalkUp);
 }
@@ -314,7 +325,7 @@ TEST_F(ProjectTest, CatalogueOverrideWinsAndNeedsNoProject) {
   const fs::path file = scratch_ / "elsewhere" / "my_types";
 
   CatalogueLookup lookup = resolveCatalogue(file, {.start = a.root});
-  ASSERT_TRUE(lookup.ok()) << lookup.error;
+  ASSERT_TRUE(lookup.ok()) << firstErrorOf(lookup.diagnostics).message;
   EXPECT_EQ(lookup.file->path, file);
   EXPECT_FALSE(lookup.file->errlog);
   EXPECT_FALSE(lookup.file->install_default);
@@ -322,11 +333,11 @@ TEST_F(ProjectTest, CatalogueOverrideWinsAndNeedsNoProject) {
   EXPECT_EQ(lookup.project->root, a.root);
 
   lookup = resolveCatalogue(file, {.start = scratch_ / "elsewhere"});
-  ASSERT_TRUE(lookup.ok()) << lookup.error;
+  ASSERT_TRUE(lookup.ok()) << firstErrorOf(lookup.diagnostics).message;
   EXPECT_FALSE(lookup.project);
 
   lookup = resolveCatalogue(std::nullopt, {.start = a.root});
-  ASSERT_TRUE(lookup.ok()) << lookup.error;
+  ASSERT_TRUE(lookup.ok()) << firstErrorOf(lookup.diagnostics).message;
   EXPECT_EQ(*lookup.file, projectCatalogue(a));
   EXPECT_EQ(lookup.file->display_name, "misc_data/bulge_types");
   EXPECT_EQ(lookup.file->errlog, a.errlog());
@@ -339,7 +350,8 @@ TEST_F(ProjectTest, CatalogueOverrideWinsAndNeedsNoProject) {
   lookup = resolveCatalogue(std::nullopt, {.start = pattern});
   fs::remove_all(pattern);
   EXPECT_FALSE(lookup.ok());
-  EXPECT_NE(lookup.error.find(pattern), std::string::npos) << lookup.error;
+  EXPECT_NE(firstErrorOf(lookup.diagnostics).message.find(pattern), std::string::npos)
+      << firstErrorOf(lookup.diagnostics).message;
 }
 
 // --- init and loading ------------------------------------------------------
@@ -347,7 +359,7 @@ TEST_F(ProjectTest, CatalogueOverrideWinsAndNeedsNoProject) {
 TEST_F(ProjectTest, InitIsIdempotent) {
   const fs::path root = scratch_ / "new" / "project";
   InitResult first = initProject(root);
-  ASSERT_TRUE(first.ok()) << first.error->message;
+  ASSERT_TRUE(first.ok()) << firstErrorOf(first.diagnostics).message;
   EXPECT_EQ(first.project.root, root);
   EXPECT_TRUE(first.created_misc_data);
   EXPECT_TRUE(first.created_wire);
@@ -365,7 +377,7 @@ TEST_F(ProjectTest, InitIsIdempotent) {
   writeText(root / "misc_data" / "bulge_types", kWithSkipped);
   writeText(root / "misc_data" / "notes.txt", "mine");
   InitResult second = initProject(root);
-  ASSERT_TRUE(second.ok()) << second.error->message;
+  ASSERT_TRUE(second.ok()) << firstErrorOf(second.diagnostics).message;
   EXPECT_FALSE(second.created_misc_data);
   EXPECT_FALSE(second.created_wire);
   EXPECT_FALSE(second.installed_default);
@@ -376,7 +388,7 @@ TEST_F(ProjectTest, InitIsIdempotent) {
   // A project whose catalogue is missing gets the default again.
   fs::remove(root / "misc_data" / "bulge_types");
   InitResult third = initProject(root);
-  ASSERT_TRUE(third.ok()) << third.error->message;
+  ASSERT_TRUE(third.ok()) << firstErrorOf(third.diagnostics).message;
   EXPECT_TRUE(third.installed_default);
   EXPECT_EQ(readText(root / "misc_data" / "bulge_types"), defaultCatalogueText());
 }
@@ -385,14 +397,15 @@ TEST_F(ProjectTest, InitOverAFileIsAClearError) {
   writeText(scratch_ / "file", "x");
   InitResult result = initProject(scratch_ / "file");
   ASSERT_FALSE(result.ok());
-  EXPECT_NE(result.error->message.find((scratch_ / "file").string()), std::string::npos)
-      << result.error->message;
+  EXPECT_NE(firstErrorOf(result.diagnostics).message.find((scratch_ / "file").string()),
+            std::string::npos)
+      << firstErrorOf(result.diagnostics).message;
 }
 
 TEST_F(ProjectTest, LoadInstallsTheDefaultAndSaysSo) {
   const Project project = makeProject("p");
   const LoadResult loaded = loadCatalogue(projectCatalogue(project));
-  ASSERT_TRUE(loaded.ok()) << loaded.error->message;
+  ASSERT_TRUE(loaded.ok()) << firstErrorOf(loaded.diagnostics).message;
   EXPECT_TRUE(loaded.installed_default);
   EXPECT_TRUE(loaded.read.ok());
   EXPECT_EQ(loaded.read.catalogue, readCatalogue(defaultCatalogueText()).catalogue);
@@ -427,10 +440,10 @@ TEST_F(ProjectTest, LoadAppendsEveryDiagnosticWithTimeAndFile) {
   ASSERT_GE(expected.diagnostics.size(), 2u);  // the skipped one and the reassigned code
 
   const LoadResult loaded = loadCatalogue(projectCatalogue(project));
-  ASSERT_TRUE(loaded.ok()) << loaded.error->message;
+  ASSERT_TRUE(loaded.ok()) << firstErrorOf(loaded.diagnostics).message;
   EXPECT_EQ(loaded.read.catalogue, expected.catalogue);
   EXPECT_EQ(loaded.read.diagnostics, expected.diagnostics);
-  EXPECT_FALSE(loaded.errlog_error);
+  EXPECT_TRUE(loaded.diagnostics.empty());
 
   std::vector<std::string> log = lines(readText(project.errlog()));
   ASSERT_EQ(log.size(), expected.diagnostics.size());
@@ -457,8 +470,8 @@ TEST_F(ProjectTest, StandaloneCatalogueHasNoErrlogAndMustExist) {
   const fs::path file = scratch_ / "loose" / "types";
   LoadResult loaded = loadCatalogue(catalogueFileAt(file));
   ASSERT_FALSE(loaded.ok());
-  EXPECT_NE(loaded.error->message.find(file.string()), std::string::npos);
-  EXPECT_EQ(loaded.error->error_number, ENOENT);
+  EXPECT_NE(firstErrorOf(loaded.diagnostics).message.find(file.string()), std::string::npos);
+  EXPECT_EQ(firstErrorOf(loaded.diagnostics).error_number, ENOENT);
   EXPECT_FALSE(fs::exists(file));
 
   writeText(file, kWithSkipped);
@@ -533,7 +546,7 @@ TEST_F(ProjectTest, SaveKeepsThePreviousVersionAsBak) {
   const LoadResult loaded = loadCatalogue(file);
   ASSERT_TRUE(loaded.ok());
   SaveResult saved = saveCatalogue(file, v2, loaded.state);
-  ASSERT_TRUE(saved.ok()) << saved.error->message;
+  ASSERT_TRUE(saved.ok()) << firstErrorOf(saved.diagnostics).message;
   EXPECT_TRUE(saved.warnings.empty());
   EXPECT_EQ(readText(project.catalogue()), writeCatalogue(v2));
   EXPECT_EQ(readText(project.miscData() / "bulge_types.bak"), writeCatalogue(v1));
@@ -542,7 +555,7 @@ TEST_F(ProjectTest, SaveKeepsThePreviousVersionAsBak) {
 
   // The state a save returns is good for the next save; the path form works alike.
   saved = saveCatalogue(project.catalogue(), v3, saved.state);
-  ASSERT_TRUE(saved.ok()) << saved.error->message;
+  ASSERT_TRUE(saved.ok()) << firstErrorOf(saved.diagnostics).message;
   EXPECT_EQ(readText(project.catalogue()), writeCatalogue(v3));
   EXPECT_EQ(readText(project.miscData() / "bulge_types.bak"), writeCatalogue(v2));
   EXPECT_TRUE(temporariesIn(project.miscData()).empty());
@@ -556,7 +569,7 @@ TEST_F(ProjectTest, SaveKeepsTheFileMode) {
   ASSERT_TRUE(loaded.ok());
   const SaveResult saved =
       saveCatalogue(projectCatalogue(project), catalogueOf({flatDefinition("B", 2)}), loaded.state);
-  ASSERT_TRUE(saved.ok()) << saved.error->message;
+  ASSERT_TRUE(saved.ok()) << firstErrorOf(saved.diagnostics).message;
   struct stat st {};
   ASSERT_EQ(::stat(project.catalogue().c_str(), &st), 0);
   EXPECT_EQ(st.st_mode & 07777, 0640u);
@@ -577,8 +590,8 @@ TEST_F(ProjectTest, SaveRefusesAFileThatChangedOnDisk) {
   const SaveResult saved =
       saveCatalogue(file, catalogueOf({flatDefinition("Mine", 2)}), loaded.state);
   ASSERT_EQ(saved.status, SaveStatus::kStale);
-  ASSERT_TRUE(saved.error);
-  EXPECT_EQ(saved.error->message,
+  ASSERT_NE(firstError(saved.diagnostics), nullptr);
+  EXPECT_EQ(firstErrorOf(saved.diagnostics).message,
             "misc_data/bulge_types changed on disk since it was read; reload and try again");
   EXPECT_EQ(readText(project.catalogue()), theirs);
   EXPECT_FALSE(fs::exists(project.miscData() / "bulge_types.bak"));
@@ -599,7 +612,7 @@ TEST_F(ProjectTest, SaveAfterOnlyTheTimeChangedIsNotStale) {
   ASSERT_EQ(::utimensat(AT_FDCWD, project.catalogue().c_str(), times, 0), 0);
   const SaveResult saved =
       saveCatalogue(projectCatalogue(project), catalogueOf({flatDefinition("B", 2)}), loaded.state);
-  EXPECT_TRUE(saved.ok()) << saved.error->message;
+  EXPECT_TRUE(saved.ok()) << firstErrorOf(saved.diagnostics).message;
 }
 
 TEST_F(ProjectTest, SaveRefusesAnInvalidCatalogue) {
@@ -611,7 +624,8 @@ TEST_F(ProjectTest, SaveRefusesAnInvalidCatalogue) {
       saveCatalogue(projectCatalogue(project),
                     catalogueOf({flatDefinition("A", 1), flatDefinition("B", 1)}), loaded.state);
   ASSERT_EQ(saved.status, SaveStatus::kInvalid);
-  EXPECT_NE(saved.error->message.find("code 1"), std::string::npos) << saved.error->message;
+  EXPECT_NE(firstErrorOf(saved.diagnostics).message.find("code 1"), std::string::npos)
+      << firstErrorOf(saved.diagnostics).message;
   EXPECT_EQ(readText(project.catalogue()), original);
   EXPECT_FALSE(fs::exists(project.miscData() / "bulge_types.bak"));
 }
@@ -624,7 +638,7 @@ TEST_F(ProjectTest, SkippedDefinitionsAreWrittenBackVerbatim) {
   Catalogue edited = loaded.read.catalogue;
   edited.definitions[0].name = "Renamed";
   const SaveResult saved = saveCatalogue(projectCatalogue(project), edited, loaded.state);
-  ASSERT_TRUE(saved.ok()) << saved.error->message;
+  ASSERT_TRUE(saved.ok()) << firstErrorOf(saved.diagnostics).message;
   EXPECT_EQ(saved.preserved_skipped, 1u);
   const std::string now = readText(project.catalogue());
   EXPECT_NE(now.find(loaded.read.catalogue.skipped[0].text), std::string::npos) << now;
@@ -649,7 +663,7 @@ TEST_F(ProjectTest, SaveThroughASymbolicLinkKeepsTheLink) {
   ASSERT_TRUE(loaded.ok());
   const Catalogue next = catalogueOf({flatDefinition("A", 1), flatDefinition("B", 2)});
   const SaveResult saved = saveCatalogue(projectCatalogue(project), next, loaded.state);
-  ASSERT_TRUE(saved.ok()) << saved.error->message;
+  ASSERT_TRUE(saved.ok()) << firstErrorOf(saved.diagnostics).message;
   EXPECT_TRUE(fs::is_symlink(project.catalogue()));
   EXPECT_EQ(readText(shared), writeCatalogue(next));
   EXPECT_EQ(readText(scratch_ / "shared" / "bulge_types.bak"), original);
@@ -692,19 +706,22 @@ TEST_F(ProjectTest, InjectedWriteFaultsLeaveTheOldFileAndItsBakIntact) {
     const SaveResult saved = saveCatalogue(file, v3, first.state);
     clearFault();
     ASSERT_EQ(saved.status, SaveStatus::kFailed);
-    ASSERT_TRUE(saved.error);
-    EXPECT_EQ(saved.error->error_number, c.error_number);
-    EXPECT_NE(saved.error->message.find(project.miscData().string()), std::string::npos)
-        << saved.error->message;
-    EXPECT_NE(saved.error->message.find(c.errno_text), std::string::npos) << saved.error->message;
-    EXPECT_NE(saved.error->message.find("unchanged"), std::string::npos) << saved.error->message;
+    ASSERT_NE(firstError(saved.diagnostics), nullptr);
+    EXPECT_EQ(firstErrorOf(saved.diagnostics).error_number, c.error_number);
+    EXPECT_NE(firstErrorOf(saved.diagnostics).message.find(project.miscData().string()),
+              std::string::npos)
+        << firstErrorOf(saved.diagnostics).message;
+    EXPECT_NE(firstErrorOf(saved.diagnostics).message.find(c.errno_text), std::string::npos)
+        << firstErrorOf(saved.diagnostics).message;
+    EXPECT_NE(firstErrorOf(saved.diagnostics).message.find("unchanged"), std::string::npos)
+        << firstErrorOf(saved.diagnostics).message;
     EXPECT_EQ(readText(project.catalogue()), v2_text);
     EXPECT_EQ(readText(project.miscData() / "bulge_types.bak"), v1_text);
     EXPECT_TRUE(temporariesIn(project.miscData()).empty());
   }
   // Unhurt: the same save goes through once the fault is gone.
   const SaveResult saved = saveCatalogue(file, v3, first.state);
-  ASSERT_TRUE(saved.ok()) << saved.error->message;
+  ASSERT_TRUE(saved.ok()) << firstErrorOf(saved.diagnostics).message;
   EXPECT_EQ(readText(project.catalogue()), v3_text);
   EXPECT_EQ(readText(project.miscData() / "bulge_types.bak"), v2_text);
 }
@@ -715,8 +732,8 @@ TEST_F(ProjectTest, InjectedFaultWhileInstallingTheDefaultLeavesNoFile) {
   const LoadResult loaded = loadCatalogue(projectCatalogue(project));
   clearFault();
   ASSERT_FALSE(loaded.ok());
-  EXPECT_EQ(loaded.error->error_number, ENOSPC);
-  EXPECT_NE(loaded.error->message.find("default catalogue"), std::string::npos);
+  EXPECT_EQ(firstErrorOf(loaded.diagnostics).error_number, ENOSPC);
+  EXPECT_NE(firstErrorOf(loaded.diagnostics).message.find("default catalogue"), std::string::npos);
   EXPECT_FALSE(fs::exists(project.catalogue()));
   EXPECT_TRUE(temporariesIn(project.miscData()).empty());
 }
@@ -728,22 +745,24 @@ std::string expectReadOnlyFailure(const Project& project, const std::string& old
   std::string problems;
   const CatalogueFile file = projectCatalogue(project);
   const LoadResult loaded = loadCatalogue(file);
-  if (!loaded.ok()) return "a read-only project cannot be loaded: " + loaded.error->message;
+  if (!loaded.ok())
+    return "a read-only project cannot be loaded: " + firstErrorOf(loaded.diagnostics).message;
   const Catalogue next = catalogueOf({flatDefinition("New", 42)});
   const SaveResult saved = saveCatalogue(file, next, loaded.state);
   if (saved.status != SaveStatus::kFailed) problems += "save did not fail; ";
-  if (!saved.error) return problems + "no error";
-  if (saved.error->message.find(project.miscData().string()) == std::string::npos ||
-      saved.error->message.find(errno_text) == std::string::npos) {
-    problems += "unclear message: " + saved.error->message + "; ";
+  if (firstError(saved.diagnostics) == nullptr) return problems + "no error";
+  if (firstErrorOf(saved.diagnostics).message.find(project.miscData().string()) ==
+          std::string::npos ||
+      firstErrorOf(saved.diagnostics).message.find(errno_text) == std::string::npos) {
+    problems += "unclear message: " + firstErrorOf(saved.diagnostics).message + "; ";
   }
   const EditResult edited = editCatalogue(file, [&](Catalogue& catalogue) {
     catalogue = next;
     return EditOutcome::save();
   });
   if (edited.status != EditStatus::kFailed) problems += "edit did not fail; ";
-  if (edited.message.find(errno_text) == std::string::npos) {
-    problems += "unclear edit message: " + edited.message + "; ";
+  if (firstErrorOf(edited.diagnostics).message.find(errno_text) == std::string::npos) {
+    problems += "unclear edit message: " + firstErrorOf(edited.diagnostics).message + "; ";
   }
   if (readText(project.catalogue()) != old_text) problems += "the catalogue changed; ";
   if (readText(project.miscData() / "bulge_types.bak") != old_bak) problems += "the .bak changed; ";
@@ -849,7 +868,7 @@ TEST_F(ProjectTest, EditSavesUnderOneLock) {
     catalogue.definitions.push_back(flatDefinition("B", *nextFreeCode(catalogue)));
     return EditOutcome::save();
   });
-  ASSERT_EQ(result.status, EditStatus::kSaved) << result.message;
+  ASSERT_EQ(result.status, EditStatus::kSaved) << firstErrorOf(result.diagnostics).message;
   const Catalogue expected = catalogueOf({flatDefinition("A", 1), flatDefinition("B", 2)});
   EXPECT_EQ(result.catalogue, expected);
   EXPECT_EQ(readText(project.catalogue()), writeCatalogue(expected));
@@ -874,21 +893,22 @@ TEST_F(ProjectTest, RefusedInvalidOrEmptyEditsTouchNothing) {
     return EditOutcome::refuse("code 1 is in use by 2 scenes");
   });
   EXPECT_EQ(result.status, EditStatus::kRefused);
-  EXPECT_EQ(result.message, "code 1 is in use by 2 scenes");
+  EXPECT_EQ(firstErrorOf(result.diagnostics).message, "code 1 is in use by 2 scenes");
 
   result = editCatalogue(file, [](Catalogue& catalogue) {
     catalogue.definitions.push_back(flatDefinition("Clash", 1));
     return EditOutcome::save();
   });
   EXPECT_EQ(result.status, EditStatus::kInvalid);
-  EXPECT_NE(result.message.find("code 1"), std::string::npos) << result.message;
+  EXPECT_NE(firstErrorOf(result.diagnostics).message.find("code 1"), std::string::npos)
+      << firstErrorOf(result.diagnostics).message;
 
   result = editCatalogue(file, [](Catalogue& catalogue) {
     catalogue.definitions[0].sections[0].keypoints[1].p = 1.5;
     return EditOutcome::save();
   });
   EXPECT_EQ(result.status, EditStatus::kInvalid);
-  EXPECT_FALSE(result.message.empty());
+  EXPECT_FALSE(firstErrorOf(result.diagnostics).message.empty());
 
   result = editCatalogue(file, [](Catalogue& catalogue) {
     catalogue.definitions[0].name = "Would be saved";
@@ -913,7 +933,7 @@ TEST_F(ProjectTest, EditReportsPreservedSkippedDefinitions) {
     catalogue.definitions.push_back(flatDefinition("New", *nextFreeCode(catalogue)));
     return EditOutcome::save();
   });
-  ASSERT_EQ(result.status, EditStatus::kSaved) << result.message;
+  ASSERT_EQ(result.status, EditStatus::kSaved) << firstErrorOf(result.diagnostics).message;
   EXPECT_EQ(result.preserved_skipped, 1u);
   EXPECT_FALSE(result.load.read.ok());
   EXPECT_NE(readText(project.catalogue()).find("bulge: \"Broken\" code: 7"), std::string::npos);
@@ -934,7 +954,7 @@ TEST_F(ProjectTest, EditOfAMissingProjectCatalogueStartsFromTheDefault) {
     catalogue.definitions.push_back(flatDefinition("New", *nextFreeCode(catalogue)));
     return EditOutcome::save();
   });
-  ASSERT_EQ(result.status, EditStatus::kSaved) << result.message;
+  ASSERT_EQ(result.status, EditStatus::kSaved) << firstErrorOf(result.diagnostics).message;
   EXPECT_TRUE(result.load.installed_default);
   EXPECT_EQ(readText(project.miscData() / "bulge_types.bak"), defaultCatalogueText());
   EXPECT_EQ(result.catalogue.definitions.size(),
@@ -972,7 +992,8 @@ TEST_F(ProjectTest, ConcurrentEditsFromTwoProcessesLoseNothing) {
               flatDefinition("writer " + std::to_string(writer) + " #" + std::to_string(i), *code));
           return EditOutcome::save();
         });
-        if (result.status != EditStatus::kSaved) failures += result.message + "\n";
+        if (result.status != EditStatus::kSaved)
+          failures += firstErrorOf(result.diagnostics).message + "\n";
       }
       (void)!::write(result_pipe[1], failures.data(), failures.size());
       ::_exit(0);
@@ -1021,8 +1042,8 @@ TEST_F(ProjectTest, ErrlogTailAndClear) {
   ASSERT_TRUE(none.ok());
   EXPECT_TRUE(none.lines.empty());
 
-  ASSERT_EQ(appendErrlog(project.errlog(), {"one", "two", "three"}), std::nullopt);
-  ASSERT_EQ(appendErrlog(project.errlog(), {"four", "five"}), std::nullopt);
+  ASSERT_EQ(appendErrlog(project.errlog(), {"one", "two", "three"}), Status{});
+  ASSERT_EQ(appendErrlog(project.errlog(), {"four", "five"}), Status{});
   ErrlogLines all = readErrlog(project.errlog());
   ASSERT_TRUE(all.ok());
   ASSERT_EQ(all.lines.size(), 5u);
@@ -1036,19 +1057,19 @@ TEST_F(ProjectTest, ErrlogTailAndClear) {
   EXPECT_EQ(readErrlog(project.errlog(), 0).lines.size(), 0u);
   EXPECT_EQ(readErrlog(project.errlog(), 50).lines.size(), 5u);
 
-  ASSERT_EQ(clearErrlog(project.errlog()), std::nullopt);
+  ASSERT_EQ(clearErrlog(project.errlog()), Status{});
   EXPECT_TRUE(fs::exists(project.errlog()));
   EXPECT_EQ(fs::file_size(project.errlog()), 0u);
   EXPECT_TRUE(readErrlog(project.errlog()).lines.empty());
 
   fs::remove(project.errlog());
-  ASSERT_EQ(clearErrlog(project.errlog()), std::nullopt);
+  ASSERT_EQ(clearErrlog(project.errlog()), Status{});
   EXPECT_TRUE(fs::exists(project.errlog()));
 
-  const std::optional<ProjectError> error = appendErrlog(scratch_ / "no" / "errlog", {"x"});
-  ASSERT_TRUE(error);
-  EXPECT_EQ(error->error_number, ENOENT);
-  EXPECT_NE(error->message.find((scratch_ / "no" / "errlog").string()), std::string::npos);
+  const Status error = appendErrlog(scratch_ / "no" / "errlog", {"x"});
+  ASSERT_FALSE(error.ok());
+  EXPECT_EQ(firstErrorOf(error.diagnostics).error_number, ENOENT);
+  EXPECT_NE(error.message().find((scratch_ / "no" / "errlog").string()), std::string::npos);
 }
 
 TEST_F(ProjectTest, ErrlogTimestampIsUtcIso8601) {

@@ -37,6 +37,8 @@ struct Diagnostic {
   // The initializer lets a brace list that stops before it leave it out without
   // a -Wmissing-field-initializers warning.
   std::string file = {};
+  // The errno of the failing system call; 0 when the failure is not a system error.
+  int error_number = 0;
 
   bool operator==(const Diagnostic&) const = default;
 };

@@ -86,7 +86,7 @@ struct RecoveryReport {
   std::vector<std::string> notes;
   // Neither finishing nor undoing worked (e.g. the disk is still full): the
   // journal is kept, so that the next command tries again.
-  std::optional<ProjectError> error;
+  std::optional<Diagnostic> error;
   [[nodiscard]] bool ok() const { return !error; }
 };
 

@@ -7,9 +7,11 @@
 // guarantees that a save never loses data. Every rule here is described for
 // riggers in docs/projects.md.
 //
-// Nothing here throws: every result carries its error as a value. File names in
-// messages are the paths as the operating system sees them, and every system
-// error carries the errno text.
+// Nothing here throws: every result carries its errors as diagnostics
+// (docs/house-style.md, "Results"), each naming in `file` the file at fault
+// where there is one. File names in messages are the paths as the operating
+// system sees them, and every system error carries the errno text in its
+// message and the errno in `error_number`.
 #pragma once
 
 #include <cstddef>
@@ -35,14 +37,6 @@ inline constexpr std::string_view kCatalogueFileName = "bulge_types";
 inline constexpr std::string_view kErrlogFileName = "errlog";
 // The environment variable that names the project when --project is not given.
 inline constexpr std::string_view kProjectEnvironment = "BULGE_PROJECT";
-
-// A failure of this layer: a message for the user, complete on its own (it names
-// the file and, for a system error, the errno text), and the errno when there is one.
-struct ProjectError {
-  std::string message;
-  int error_number = 0;  // errno of the failing system call; 0 when not a system error
-  bool operator==(const ProjectError&) const = default;
-};
 
 // A project folder. `root` is absolute and lexically normal.
 struct Project {
@@ -76,7 +70,8 @@ struct ProjectQuery {
 struct ProjectLookup {
   std::optional<Project> project;
   ProjectSource source = ProjectSource::kWalkUp;  // meaningful only when a project was found
-  std::string error;  // when none was found: what was tried and where it searched
+  // When none was found, the error: what was tried and where it searched.
+  std::vector<Diagnostic> diagnostics;
   [[nodiscard]] bool ok() const { return project.has_value(); }
 };
 
@@ -122,8 +117,8 @@ struct CatalogueFile {
 
 struct CatalogueLookup {
   std::optional<CatalogueFile> file;
-  std::optional<Project> project;  // the project found by the query, when there is one
-  std::string error;               // when no catalogue could be named
+  std::optional<Project> project;       // the project found by the query, when there is one
+  std::vector<Diagnostic> diagnostics;  // when no catalogue could be named, the error
   [[nodiscard]] bool ok() const { return file.has_value(); }
 };
 
@@ -135,12 +130,12 @@ struct CatalogueLookup {
     const std::optional<std::filesystem::path>& catalogue_override, const ProjectQuery& query);
 
 struct InitResult {
-  std::optional<ProjectError> error;
+  std::vector<Diagnostic> diagnostics;
   Project project;
   bool created_misc_data = false;
   bool created_wire = false;
   bool installed_default = false;  // misc_data/bulge_types was missing and is now the default
-  [[nodiscard]] bool ok() const { return !error; }
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // Makes `dir` a project: creates dir (and its parents), dir/misc_data and
@@ -163,15 +158,18 @@ struct LoadedState {
 [[nodiscard]] LoadedState contentState(std::string_view bytes);
 
 struct LoadResult {
-  std::optional<ProjectError> error;  // the file could not be read (or installed); all else empty
-  ReadResult read;                    // the catalogue and the reader's diagnostics
-  LoadedState state;                  // for saveCatalogue()
-  bool installed_default = false;     // the file was missing and the default was installed
+  // What happened to the file itself, kept apart from `read.diagnostics` (what the
+  // reader found in its text, with lines and columns in it): an error when the
+  // file could not be read (or installed), all else then empty; a warning when
+  // the errlog could not be appended to (the load itself succeeded).
+  std::vector<Diagnostic> diagnostics;
+  ReadResult read;                 // the catalogue and the reader's diagnostics
+  LoadedState state;               // for saveCatalogue()
+  bool installed_default = false;  // the file was missing and the default was installed
   // Leftover temporary files of interrupted saves that this load removed (their paths).
   std::vector<std::filesystem::path> removed_temporaries;
-  // The errlog could not be appended to. The load itself succeeded.
-  std::optional<ProjectError> errlog_error;
-  [[nodiscard]] bool ok() const { return !error; }
+  // Whether the file could be read; an invalid catalogue is in read.ok().
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // Loads a catalogue file: removes leftover temporary files of interrupted
@@ -198,10 +196,10 @@ enum class SaveStatus {
 
 struct SaveResult {
   SaveStatus status = SaveStatus::kFailed;
-  std::optional<ProjectError> error;  // for every status but kSaved
-  LoadedState state;                  // the file's state after a save, for the next save
-  std::size_t preserved_skipped = 0;  // skipped definitions written back verbatim
-  std::vector<std::string> warnings;  // the save happened, but e.g. the folder flush failed
+  std::vector<Diagnostic> diagnostics;  // an error for every status but kSaved
+  LoadedState state;                    // the file's state after a save, for the next save
+  std::size_t preserved_skipped = 0;    // skipped definitions written back verbatim
+  std::vector<std::string> warnings;    // the save happened, but e.g. the folder flush failed
   [[nodiscard]] bool ok() const { return status == SaveStatus::kSaved; }
 };
 
@@ -226,7 +224,9 @@ struct SaveResult {
 struct EditOutcome {
   enum class Action { kSave, kKeep, kRefuse };
   Action action = Action::kSave;
-  std::string message;  // why, for kRefuse
+  // Why, for kRefuse. A string, not a diagnostic: it is the edit's own reason,
+  // written by the caller's callback, and EditResult turns it into its error.
+  std::string message;
 
   [[nodiscard]] static EditOutcome save() { return {Action::kSave, {}}; }
   [[nodiscard]] static EditOutcome keep() { return {Action::kKeep, {}}; }
@@ -245,11 +245,12 @@ enum class EditStatus {
 
 struct EditResult {
   EditStatus status = EditStatus::kFailed;
-  std::string message;   // for kRefused, kInvalid (the rule broken) and kFailed
-  int error_number = 0;  // errno, for kFailed from a system error
-  LoadResult load;       // what the transaction read (diagnostics, installed default, ...)
-  Catalogue catalogue;   // as saved; as loaded when nothing was saved
-  LoadedState state;     // of the file when the transaction ended
+  // An error for kRefused (the edit's reason), kInvalid (the rule broken) and
+  // kFailed (with the errno of a system error in its error_number).
+  std::vector<Diagnostic> diagnostics;
+  LoadResult load;      // what the transaction read (diagnostics, installed default, ...)
+  Catalogue catalogue;  // as saved; as loaded when nothing was saved
+  LoadedState state;    // of the file when the transaction ended
   std::size_t preserved_skipped = 0;  // skipped definitions written back verbatim
   std::vector<std::string> warnings;  // from the save
   [[nodiscard]] bool ok() const {
@@ -284,8 +285,7 @@ struct CatalogueLock {
 [[nodiscard]] std::filesystem::path catalogueTarget(const CatalogueFile& file);
 
 // Takes `file`'s lock, waiting for it. Fails only when no lock file can be opened.
-[[nodiscard]] std::optional<ProjectError> lockCatalogue(const CatalogueFile& file,
-                                                        CatalogueLock& lock);
+[[nodiscard]] Status lockCatalogue(const CatalogueFile& file, CatalogueLock& lock);
 
 // loadCatalogue() for a caller that holds `file`'s lock (lockCatalogue): the
 // leftover temporary files are always cleaned, and the lock is not taken again.
@@ -296,14 +296,14 @@ struct CatalogueLock {
 
 // Appends `lines` (without newlines) to an errlog, each prefixed with
 // errlogTimestamp() and a space, in one write so concurrent appends do not
-// interleave. Creates the file when missing. Returns the error, if any.
-[[nodiscard]] std::optional<ProjectError> appendErrlog(const std::filesystem::path& errlog,
-                                                       const std::vector<std::string>& lines);
+// interleave. Creates the file when missing.
+[[nodiscard]] Status appendErrlog(const std::filesystem::path& errlog,
+                                  const std::vector<std::string>& lines);
 
 struct ErrlogLines {
-  std::optional<ProjectError> error;
+  std::vector<Diagnostic> diagnostics;
   std::vector<std::string> lines;  // without their newlines, oldest first
-  [[nodiscard]] bool ok() const { return !error; }
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // The errlog's lines, or its last `tail` lines when given. A missing errlog
@@ -315,6 +315,6 @@ struct ErrlogLines {
 // the errlog's path (docs/projects.md, "The errlog"): the link's target is never
 // read or written.
 // Empties the errlog, keeping (or creating) an empty file.
-[[nodiscard]] std::optional<ProjectError> clearErrlog(const std::filesystem::path& errlog);
+[[nodiscard]] Status clearErrlog(const std::filesystem::path& errlog);
 
 }  // namespace bulgekit

@@ -61,4 +61,10 @@ CommandResult runCommand(const std::string& command_line) {
   return result;
 }
 
+const Diagnostic& firstErrorOf(const std::vector<Diagnostic>& diagnostics) {
+  static const Diagnostic kNone{};
+  const Diagnostic* error = firstError(diagnostics);
+  return error != nullptr ? *error : kNone;
+}
+
 }  // namespace bulgekit::testing

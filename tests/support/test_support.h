@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "bulgekit/format.h"
 
@@ -29,5 +30,9 @@ struct CommandResult {
 };
 // Runs a shell command line, capturing stdout and stderr.
 CommandResult runCommand(const std::string& command_line);
+
+// The first error among `diagnostics`, or an empty diagnostic when there is
+// none, so that a failed expectation prints an empty text instead of crashing.
+[[nodiscard]] const Diagnostic& firstErrorOf(const std::vector<Diagnostic>& diagnostics);
 
 }  // namespace bulgekit::testing

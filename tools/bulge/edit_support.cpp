@@ -171,7 +171,10 @@ void reportLoad(const bulgekit::CatalogueFile& file, const bulgekit::LoadResult&
         fmt::format("note: removed {}, left over from an interrupted save", removed.string()));
   }
   printDiagnostics(file.path.string(), load.read.diagnostics);
-  if (load.errlog_error) printError("warning: " + load.errlog_error->message);
+  // The load succeeded, so its own diagnostics are warnings (the errlog could not be appended to).
+  for (const bulgekit::Diagnostic& warning : load.diagnostics) {
+    printError("warning: " + warning.message);
+  }
 }
 
 void reportPreserved(const bulgekit::CatalogueFile& file, std::size_t preserved) {
@@ -291,8 +294,9 @@ int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes) {
     reportPreserved(target.file, result.preserved_skipped);
     return spec.done(report, result);
   }
-  if (reportRefusal(result.status, result.message)) return kExitFaulty;
-  printError(result.message);
+  const std::string message = errorText(result.diagnostics);
+  if (reportRefusal(result.status, message)) return kExitFaulty;
+  printError(message);
   return kExitUsage;
 }
 
@@ -547,10 +551,10 @@ int runMerge(const EditTarget& target, const MergeSpec& spec) {
       break;
     case bulgekit::EditStatus::kRefused:
     case bulgekit::EditStatus::kInvalid:
-      printError(fmt::format("refused: {}; nothing was changed", result.message));
+      printError(fmt::format("refused: {}; nothing was changed", errorText(result.diagnostics)));
       return kExitFaulty;
     case bulgekit::EditStatus::kFailed:
-      printError(result.message);
+      printError(errorText(result.diagnostics));
       return kExitUsage;
   }
   for (const std::string& warning : result.warnings) printError("warning: " + warning);

@@ -39,14 +39,14 @@ int runErrlog(const ErrlogOptions& options, bool tail_given) {
   if (!options.clear || tail) {
     const bulgekit::ErrlogLines lines = bulgekit::readErrlog(errlog, tail);
     if (!lines.ok()) {
-      printError(lines.error->message);
+      printError(errorText(lines.diagnostics));
       return kExitUsage;
     }
     for (const std::string& line : lines.lines) std::cout << line << '\n';
   }
   if (options.clear) {
-    if (auto error = bulgekit::clearErrlog(errlog)) {
-      printError(error->message);
+    if (const bulgekit::Status cleared = bulgekit::clearErrlog(errlog); !cleared.ok()) {
+      printError(cleared.message());
       return kExitUsage;
     }
     printError("cleared " + errlog.string());

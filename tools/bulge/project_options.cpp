@@ -22,7 +22,7 @@ std::optional<bulgekit::CatalogueLookup> lookUpCatalogue(
   if (!options.catalogue.empty()) override_path = options.catalogue;
   bulgekit::CatalogueLookup lookup = bulgekit::resolveCatalogue(override_path, query);
   if (!lookup.ok()) {
-    printError(lookup.error);
+    printError(errorText(lookup.diagnostics));
     return std::nullopt;
   }
   // The project found, and the one whose misc_data/ holds the catalogue, when another.
@@ -84,14 +84,14 @@ std::optional<ProjectCatalogue> loadProjectCatalogue(
   if (!lookup) return std::nullopt;
   bulgekit::LoadResult load = bulgekit::loadCatalogue(*lookup->file);
   if (!load.ok()) {
-    printError(load.error->message);
+    printError(errorText(load.diagnostics));
     return std::nullopt;
   }
   if (load.installed_default) {
     printError("installed the default catalogue at " + lookup->file->path.string());
   }
   printDiagnostics(lookup->file->path.string(), load.read.diagnostics);
-  if (load.errlog_error) printError(load.errlog_error->message);
+  for (const bulgekit::Diagnostic& warning : load.diagnostics) printError(warning.message);
   return ProjectCatalogue{std::move(*lookup), std::move(load)};
 }
 

@@ -35,7 +35,7 @@ int runRefs(const RefsOptions& options) {
   }
   const bulgekit::LoadResult load = bulgekit::loadCatalogue(target->file);
   if (!load.ok()) {
-    printError(load.error->message);
+    printError(errorText(load.diagnostics));
     return kExitUsage;
   }
   reportLoad(target->file, load);
