@@ -23,6 +23,7 @@
 
 #include "journal_impl.h"
 #include "quoting.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -85,8 +86,7 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   ProjectEditResult result;
   auto failed = [&](std::string message, int error_number = 0) {
     result.status = EditStatus::kFailed;
-    result.message = std::move(message);
-    result.error_number = error_number;
+    result.diagnostics.push_back(errorDiagnostic(std::move(message), {}, error_number));
     return result;
   };
   ProjectLocks locks;
@@ -96,7 +96,7 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
         error->error_number);
   }
   result.recovery = recoverLocked(project, &file);
-  if (result.recovery.error) return failed(result.recovery.error->message);
+  if (!result.recovery.ok()) return failed(firstErrorMessage(result.recovery.diagnostics));
 
   result.load = loadLockedCatalogue(file, locks.of(file, project));
   if (!result.load.ok()) {
@@ -125,14 +125,14 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   const EditOutcome outcome = edit.edit(edited);
   if (outcome.action == EditOutcome::Action::kRefuse) {
     result.status = EditStatus::kRefused;
-    result.message = outcome.message;
+    result.diagnostics.push_back(errorDiagnostic(outcome.message, file.path.string()));
     return result;
   }
   const bool keep = outcome.action == EditOutcome::Action::kKeep;
   if (keep) edited = result.load.read.catalogue;
   if (auto why = keep ? std::nullopt : checkCatalogue(edited)) {
     result.status = EditStatus::kInvalid;
-    result.message = *why;
+    result.diagnostics.push_back(errorDiagnostic(*why, file.path.string()));
     return result;
   }
   // Only the definitions the edit changed are rewritten (docs/format.md, "Edits keep bytes").
@@ -141,7 +141,7 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   result.scene_diagnostics = plan.diagnostics;
   if (hasErrors(plan.diagnostics)) {
     result.status = EditStatus::kRefused;
-    result.message = "some scenes cannot be changed (see above)";
+    result.diagnostics.push_back(errorDiagnostic("some scenes cannot be changed (see above)"));
     return result;
   }
   if (new_bytes == old_bytes.bytes && plan.scenes.empty()) {
@@ -275,11 +275,11 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   if (applied.rolled_back) {
     std::vector<std::string> log;
     result.rolled_back = true;
-    result.message = fmt::format(
+    const std::string message = fmt::format(
         "{}; undone: the catalogue and every scene are as they were before the edit", applied.why);
+    result.diagnostics.push_back(errorDiagnostic(message));
     for (const std::string& note : applied.notes) log.push_back(errlogNote(note));
-    log.push_back(
-        errlogNote(fmt::format("the edit \"{}\" failed: {}", edit.description, result.message)));
+    log.push_back(errlogNote(fmt::format("the edit \"{}\" failed: {}", edit.description, message)));
     (void)appendErrlog(project.errlog(), log);
     result.status = EditStatus::kFailed;
     return result;
@@ -299,40 +299,43 @@ SceneSaveResult saveSceneChecked(const SceneDocument& document, const fs::path& 
   const ProjectLookup lookup = findProjectOfScene(path);
   if (lookup.ok()) {
     if (auto error = lockProject(*lookup.project, nullptr, locks)) {
-      result.message =
+      error->message =
           fmt::format("cannot save {}: {}; the scene is unchanged", quoted(path), error->message);
+      result.diagnostics.push_back(std::move(*error));
       return result;
     }
     result.recovery = recoverLocked(*lookup.project, nullptr);
-    if (result.recovery.error) {
-      result.message =
-          fmt::format("cannot save {}: {}", quoted(path), result.recovery.error->message);
+    if (!result.recovery.ok()) {
+      Diagnostic error = *firstError(result.recovery.diagnostics);
+      error.message = fmt::format("cannot save {}: {}", quoted(path), error.message);
+      result.diagnostics.push_back(std::move(error));
       return result;
     }
   }
   std::string error;
   const std::optional<LoadedState> now = fileState(path, &error);
   if (!now) {
-    result.message = error;
+    result.diagnostics.push_back(errorDiagnostic(std::move(error), path.string()));
     return result;
   }
   if (!sameContent(*now, expected)) {
     result.status = SceneSaveStatus::kStale;
-    result.message = fmt::format(
-        "{} changed on disk since it was read (another command or program saved it meanwhile); "
-        "nothing was written; run the command again",
-        path.string());
+    result.diagnostics.push_back(errorDiagnostic(
+        fmt::format("{} changed on disk since it was read (another command or program saved it "
+                    "meanwhile); nothing was written; run the command again",
+                    path.string()),
+        path.string()));
     return result;
   }
   if (keep_backup && now->exists) {
     // SCENE.bak gets the scene's own mode (docs/projects.md, "One atomic writer").
     if (std::string failure = keepBackup(path.string(), path.string() + ".bak"); !failure.empty()) {
-      result.message = failure;
+      result.diagnostics.push_back(errorDiagnostic(std::move(failure), path.string()));
       return result;
     }
   }
   if (Status failure = saveScene(document, path); !failure.ok()) {
-    result.message = std::string(failure.message());
+    result.diagnostics = std::move(failure.diagnostics);
     return result;
   }
   result.status = SceneSaveStatus::kSaved;

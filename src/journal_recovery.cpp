@@ -256,24 +256,26 @@ std::string errlogNote(const std::string& message) {
 
 RecoveryReport recoverLocked(const Project& project, const CatalogueFile* edited) {
   RecoveryReport report;
+  // At most one error: it ends the recovery, and goes to the errlog too.
+  std::optional<Diagnostic> error;
   const fs::path path = journalPath(project);
   const Bytes bytes = readAll(path);
   if (bytes.error != 0) {
     report.found = true;
-    report.error =
-        systemError(fmt::format("cannot read the journal {}", quoted(path)), bytes.error, path);
+    report.diagnostics.push_back(
+        systemError(fmt::format("cannot read the journal {}", quoted(path)), bytes.error, path));
     return report;
   }
   if (bytes.exists) {
     report.found = true;
     ParsedJournal parsed = parseJournal(bytes.bytes);
     if (!parsed.journal) {
-      report.error = errorDiagnostic(
+      report.diagnostics.push_back(errorDiagnostic(
           fmt::format("the journal {} of an interrupted edit cannot be used: {}; nothing was "
                       "changed; move it aside once you have checked the catalogue and the scenes "
                       "by hand",
                       quoted(path), parsed.error),
-          path.string());
+          path.string()));
       return report;
     }
     const Journal& journal = *parsed.journal;
@@ -285,15 +287,15 @@ RecoveryReport recoverLocked(const Project& project, const CatalogueFile* edited
     if (lock_path != catalogueLockPath(projectCatalogue(project)) &&
         (edited == nullptr || lock_path != catalogueLockPath(*edited))) {
       if (Status locked = lockCatalogue(journal_catalogue, extra); !locked.ok()) {
-        report.error = *firstError(locked.diagnostics);
+        report.diagnostics = std::move(locked.diagnostics);
         return report;
       }
     }
     Applied applied = applyJournal(project, journal, JournalFaults{});
     report.notes = applied.notes;
     if (applied.error) {
-      report.error = *applied.error;
-      report.error->message = fmt::format(
+      error = *applied.error;
+      error->message = fmt::format(
           "the interrupted edit \"{}\" could be neither finished nor undone: {}; the "
           "journal {} is kept and the next bulge command tries again",
           journal.description, applied.error->message, quoted(path));
@@ -313,16 +315,17 @@ RecoveryReport recoverLocked(const Project& project, const CatalogueFile* edited
                       "they were before it",
                       journal.description, applied.why));
     }
-    if (!report.error) removeJournal(project, &journal);
+    if (!error) removeJournal(project, &journal);
   }
-  if (!report.error) {
+  if (!error) {
     std::vector<std::string> swept = sweepLeftovers(project);
     report.notes.insert(report.notes.end(), swept.begin(), swept.end());
   }
   std::vector<std::string> log;
   for (const std::string& note : report.notes) log.push_back(errlogNote(note));
-  if (report.error) log.push_back(errlogNote(report.error->message));
+  if (error) log.push_back(errlogNote(error->message));
   (void)appendErrlog(project.errlog(), log);
+  if (error) report.diagnostics.push_back(std::move(*error));
   return report;
 }
 
@@ -342,7 +345,7 @@ RecoveryReport recoverProject(const Project& project) {
   if (auto error = lockProject(project, nullptr, locks)) {
     RecoveryReport report;
     report.found = true;
-    report.error = std::move(error);
+    report.diagnostics.push_back(std::move(*error));
     return report;
   }
   return recoverLocked(project, nullptr);

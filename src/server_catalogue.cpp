@@ -153,7 +153,8 @@ CatalogueStore::Applied CatalogueStore::applyProjectEdit(
   const LoadedState state = result.catalogue_written
                                 ? contentState(writeEditedCatalogue(result.catalogue))
                                 : result.load.state;
-  finishEdit(result.status, result.message, result.catalogue, state, applied);
+  finishEdit(result.status, firstErrorMessage(result.diagnostics), result.catalogue, state,
+             applied);
   written = std::move(result.written);
   return applied;
 }

@@ -25,6 +25,7 @@ namespace bulgekit {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::firstErrorOf;
 using testing::readText;
 using testing::writeText;
 
@@ -174,7 +175,7 @@ TEST_F(JournalTest, EditProjectRecodesTheCatalogueAndEveryScene) {
                                                                      : EditOutcome::refuse("no");
                    },
                    [&](const Catalogue&) { return planSceneRecode(project_.wire(), 5, 105); }});
-  ASSERT_EQ(result.status, EditStatus::kSaved) << result.message;
+  ASSERT_EQ(result.status, EditStatus::kSaved) << firstErrorOf(result.diagnostics).message;
   EXPECT_EQ(readText(project_.catalogue()), new_catalogue_);
   EXPECT_EQ(readText(project_.miscData() / "bulge_types.bak"), old_catalogue_);
   ASSERT_EQ(result.written.size(), 2u);
@@ -187,7 +188,7 @@ TEST_F(JournalTest, EditProjectRecodesTheCatalogueAndEveryScene) {
 TEST_F(JournalTest, AnInterruptedEditIsFinished) {
   writeInterruptedJournal();
   const RecoveryReport report = recoverProject(project_);
-  ASSERT_TRUE(report.ok()) << report.error->message;
+  ASSERT_TRUE(report.ok()) << firstErrorOf(report.diagnostics).message;
   EXPECT_TRUE(report.found);
   EXPECT_TRUE(report.finished);
   EXPECT_FALSE(report.rolled_back);
@@ -211,7 +212,7 @@ TEST_F(JournalTest, AnEditStoppedHalfwayIsFinished) {
   fs::rename(project_.wire() / journal["scenes"][0]["new_file"].get<std::string>().substr(5),
              project_.wire() / "a.gltf");
   const RecoveryReport report = recoverProject(project_);
-  ASSERT_TRUE(report.ok()) << report.error->message;
+  ASSERT_TRUE(report.ok()) << firstErrorOf(report.diagnostics).message;
   EXPECT_TRUE(report.finished);
   EXPECT_EQ(readText(project_.catalogue()), new_catalogue_);
   EXPECT_EQ(codesIn(project_.wire() / "a.gltf"), (std::vector<std::int32_t>{105, 105}));
@@ -229,7 +230,7 @@ TEST_F(JournalTest, AnEditWhoseSceneChangedElsewhereIsUndone) {
   writeText(project_.wire() / "b.tmp", foreign);
   fs::rename(project_.wire() / "b.tmp", project_.wire() / "b.gltf");
   const RecoveryReport report = recoverProject(project_);
-  ASSERT_TRUE(report.ok()) << report.error->message;
+  ASSERT_TRUE(report.ok()) << firstErrorOf(report.diagnostics).message;
   EXPECT_TRUE(report.rolled_back);
   EXPECT_FALSE(report.finished);
   EXPECT_EQ(readText(project_.catalogue()), old_catalogue_);
@@ -253,8 +254,9 @@ TEST_F(JournalTest, AJournalNamingAFileOutsideTheProjectIsNeverActedOn) {
   writeText(journalPath(), journal.dump(1));
   const RecoveryReport report = recoverProject(project_);
   ASSERT_FALSE(report.ok());
-  EXPECT_NE(report.error->message.find("is not a path inside the project"), std::string::npos)
-      << report.error->message;
+  EXPECT_NE(firstErrorOf(report.diagnostics).message.find("is not a path inside the project"),
+            std::string::npos)
+      << firstErrorOf(report.diagnostics).message;
   EXPECT_FALSE(fs::exists(outside));
   EXPECT_TRUE(fs::exists(journalPath())) << "kept for the user to look at";
   EXPECT_EQ(readText(project_.catalogue()), old_catalogue_);
@@ -270,7 +272,7 @@ TEST_F(JournalTest, AJournalNamingAFileOutsideTheProjectIsNeverActedOn) {
   writeText(journalPath(), journal.dump(1));
   const RecoveryReport versioned = recoverProject(project_);
   ASSERT_FALSE(versioned.ok());
-  EXPECT_NE(versioned.error->message.find("version 2"), std::string::npos);
+  EXPECT_NE(firstErrorOf(versioned.diagnostics).message.find("version 2"), std::string::npos);
   EXPECT_EQ(readText(project_.wire() / "a.gltf"), old_scene_);
 }
 
@@ -321,12 +323,13 @@ TEST_F(JournalTest, AStaleSceneSaveIsRefused) {
   writeText(scene, sceneText(6));
   const SceneSaveResult stale = saveSceneChecked(*loaded.document, scene, *expected, true);
   EXPECT_EQ(stale.status, SceneSaveStatus::kStale);
-  EXPECT_NE(stale.message.find("changed on disk since it was read"), std::string::npos);
+  EXPECT_NE(firstErrorOf(stale.diagnostics).message.find("changed on disk since it was read"),
+            std::string::npos);
   EXPECT_EQ(readText(scene), sceneText(6));
   EXPECT_FALSE(fs::exists(scene.string() + ".bak"));
   // Against what is on disk now, the save goes through and keeps a .bak.
   const SceneSaveResult fresh = saveSceneChecked(*loaded.document, scene, *fileState(scene), true);
-  ASSERT_TRUE(fresh.ok()) << fresh.message;
+  ASSERT_TRUE(fresh.ok()) << firstErrorOf(fresh.diagnostics).message;
   EXPECT_EQ(codesIn(scene), (std::vector<std::int32_t>{5, 2}));
   EXPECT_EQ(readText(scene.string() + ".bak"), sceneText(6));
 }

@@ -13,7 +13,8 @@
 // and the on-disk format are written for riggers in docs/projects.md
 // ("Edits that change several files").
 //
-// Nothing here throws; every result carries its error as a value.
+// Nothing here throws; every result carries its errors as diagnostics
+// (docs/house-style.md, "Results").
 #pragma once
 
 #include <cstdint>
@@ -84,10 +85,10 @@ struct RecoveryReport {
   // One line per scene or file finished, restored, or left as it was (and
   // why), and per leftover temporary file removed; for stderr and the errlog.
   std::vector<std::string> notes;
-  // Neither finishing nor undoing worked (e.g. the disk is still full): the
-  // journal is kept, so that the next command tries again.
-  std::optional<Diagnostic> error;
-  [[nodiscard]] bool ok() const { return !error; }
+  // An error when neither finishing nor undoing worked (e.g. the disk is still
+  // full): the journal is kept, so that the next command tries again.
+  std::vector<Diagnostic> diagnostics;
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 
 // What a command calls when it opens `project`, before it reads anything:
@@ -113,8 +114,9 @@ struct ProjectEdit {
 
 struct ProjectEditResult {
   EditStatus status = EditStatus::kFailed;
-  std::string message;      // for kRefused, kInvalid and kFailed
-  int error_number = 0;     // errno, for kFailed from a system error
+  // An error for kRefused, kInvalid and kFailed (with the errno of a system
+  // error in its error_number). The plan's own are in `scene_diagnostics`.
+  std::vector<Diagnostic> diagnostics;
   RecoveryReport recovery;  // of an earlier interrupted edit, done first under the same lock
   LoadResult load;          // what the edit read
   Catalogue catalogue;      // as saved; as loaded when nothing was saved
@@ -153,8 +155,8 @@ enum class SceneSaveStatus {
 
 struct SceneSaveResult {
   SceneSaveStatus status = SceneSaveStatus::kFailed;
-  std::string message;      // for kStale and kFailed, naming the scene
-  RecoveryReport recovery;  // of an interrupted edit of the scene's project, done first
+  std::vector<Diagnostic> diagnostics;  // an error for kStale and kFailed, naming the scene
+  RecoveryReport recovery;              // of an interrupted edit of the scene's project, done first
   [[nodiscard]] bool ok() const { return status == SceneSaveStatus::kSaved; }
 };
 

@@ -211,9 +211,10 @@ int reportProjectEdit(const EditTarget& target, const bulgekit::ProjectEditResul
       result.status == bulgekit::EditStatus::kUnchanged) {
     return kExitOk;
   }
-  if (reportRefusal(result.status, result.message)) return kExitFaulty;
+  const std::string message = errorText(result.diagnostics);
+  if (reportRefusal(result.status, message)) return kExitFaulty;
   for (const std::string& note : result.notes) printError(note);
-  printError("error: " + result.message);
+  printError("error: " + message);
   return kExitUsage;
 }
 
@@ -519,7 +520,9 @@ int runMerge(const EditTarget& target, const MergeSpec& spec) {
     bulgekit::ProjectEditResult quiet = result;
     quiet.scene_diagnostics.clear();  // printed with the plan, above
     if (quiet.status == bulgekit::EditStatus::kRefused && !out.plan.ok()) {
-      quiet.message = "some scenes cannot be copied (see above)";
+      bulgekit::Diagnostic refused;
+      refused.message = "some scenes cannot be copied (see above)";
+      quiet.diagnostics = {refused};
     }
     const int exit_code = reportProjectEdit(target, quiet);
     if (exit_code != kExitOk) return exit_code;

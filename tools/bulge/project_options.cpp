@@ -67,8 +67,8 @@ void addCatalogueFileArgument(CLI::App* command, std::string& file) {
 
 bool reportRecovery(const bulgekit::RecoveryReport& recovery) {
   for (const std::string& note : recovery.notes) printError(note);
-  if (recovery.error) {
-    printError("error: " + recovery.error->message);
+  if (!recovery.ok()) {
+    printError("error: " + errorText(recovery.diagnostics));
     return false;
   }
   return true;

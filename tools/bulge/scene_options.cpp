@@ -48,7 +48,7 @@ bool saveSceneKeepingBackup(const bulgekit::SceneDocument& document, const std::
   if (saved.ok()) return true;
   failure_exit = saved.status == bulgekit::SceneSaveStatus::kStale ? kExitFaulty : kExitUsage;
   printError((saved.status == bulgekit::SceneSaveStatus::kStale ? "refused: " : "") +
-             saved.message);
+             errorText(saved.diagnostics));
   return false;
 }
 
