@@ -32,14 +32,12 @@ namespace fs = std::filesystem;
 ScenePlan planSceneRecode(const fs::path& wire_dir, std::int32_t from, std::int32_t to) {
   ScenePlan plan;
   for (const fs::path& file : sceneFilesIn(wire_dir)) {
-    std::string error;
-    const std::optional<LoadedState> before = fileState(file, &error);
-    if (!before) {
-      Diagnostic d;
-      d.message = error;
-      plan.diagnostics.push_back(std::move(d));
+    FileState read = fileState(file);
+    if (!read.ok()) {
+      plan.diagnostics.push_back(*firstError(read.diagnostics));
       continue;
     }
+    const std::optional<LoadedState> before = read.state;
     SceneLoadResult loaded = loadScene(file);
     if (!loaded.document) {
       for (const Diagnostic& d : loaded.diagnostics) {
@@ -69,7 +67,7 @@ ScenePlan planSceneRecode(const fs::path& wire_dir, std::int32_t from, std::int3
     }
     if (failed) continue;
     // A scene that changed while it was read would be saved from a mix.
-    if (!sameContent(fileState(file).value_or(LoadedState{}), *before)) {
+    if (!sameContent(fileState(file).state.value_or(LoadedState{}), *before)) {
       Diagnostic d;
       d.message = fmt::format("{}: it changed while it was being read; run the command again",
                               file.string());
@@ -191,9 +189,11 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
                                  error.message()),
                      0);
     }
-    std::string read_error;
-    const std::optional<LoadedState> after = fileState(new_file, &read_error);
-    if (!after) return abandon(read_error + "; nothing was changed", 0);
+    const FileState written = fileState(new_file);
+    if (!written.ok()) {
+      return abandon(firstErrorMessage(written.diagnostics) + "; nothing was changed", 0);
+    }
+    const std::optional<LoadedState> after = written.state;
     JournalScene entry;
     entry.path = storedPath(project, scene.path);
     entry.create = scene.create;
@@ -312,12 +312,12 @@ SceneSaveResult saveSceneChecked(const SceneDocument& document, const fs::path& 
       return result;
     }
   }
-  std::string error;
-  const std::optional<LoadedState> now = fileState(path, &error);
-  if (!now) {
-    result.diagnostics.push_back(errorDiagnostic(std::move(error), path.string()));
+  FileState current = fileState(path);
+  if (!current.ok()) {
+    result.diagnostics = std::move(current.diagnostics);
     return result;
   }
+  const std::optional<LoadedState> now = current.state;
   if (!sameContent(*now, expected)) {
     result.status = SceneSaveStatus::kStale;
     result.diagnostics.push_back(errorDiagnostic(

@@ -152,7 +152,7 @@ fs::path realCatalogue(const fs::path& path) {
 }
 
 LoadedState stateNow(const fs::path& path) {
-  std::optional<LoadedState> state = fileState(path);
+  std::optional<LoadedState> state = fileState(path).state;
   // An unreadable file matches nothing the journal expects: it is left alone.
   if (!state) {
     LoadedState unknown;
@@ -163,18 +163,19 @@ LoadedState stateNow(const fs::path& path) {
   return *state;
 }
 
-std::optional<LoadedState> fileState(const fs::path& path, std::string* error) {
+FileState fileState(const fs::path& path) {
+  FileState out;
   const Bytes bytes = readAll(path);
   if (bytes.error != 0) {
-    if (error != nullptr) {
-      *error = fmt::format(
-          "cannot read {}: {}", quoted(path),
-          bytes.not_regular ? std::string("it is not a regular file") : errnoText(bytes.error));
-    }
-    return std::nullopt;
+    out.diagnostics.push_back(
+        errorDiagnostic(fmt::format("cannot read {}: {}", quoted(path),
+                                    bytes.not_regular ? std::string("it is not a regular file")
+                                                      : errnoText(bytes.error)),
+                        path.string(), bytes.error));
+    return out;
   }
-  if (!bytes.exists) return LoadedState{};
-  return contentState(bytes.bytes);
+  out.state = bytes.exists ? contentState(bytes.bytes) : LoadedState{};
+  return out;
 }
 
 }  // namespace bulgekit

@@ -312,7 +312,7 @@ TEST_F(JournalTest, TheJournalsOwnAbandonedTemporaryIsRemoved) {
 
 TEST_F(JournalTest, AStaleSceneSaveIsRefused) {
   const fs::path scene = project_.wire() / "a.gltf";
-  const std::optional<LoadedState> expected = fileState(scene);
+  const std::optional<LoadedState> expected = fileState(scene).state;
   ASSERT_TRUE(expected);
   SceneLoadResult loaded = loadScene(scene);
   ASSERT_TRUE(loaded.document);
@@ -328,7 +328,8 @@ TEST_F(JournalTest, AStaleSceneSaveIsRefused) {
   EXPECT_EQ(readText(scene), sceneText(6));
   EXPECT_FALSE(fs::exists(scene.string() + ".bak"));
   // Against what is on disk now, the save goes through and keeps a .bak.
-  const SceneSaveResult fresh = saveSceneChecked(*loaded.document, scene, *fileState(scene), true);
+  const SceneSaveResult fresh =
+      saveSceneChecked(*loaded.document, scene, *fileState(scene).state, true);
   ASSERT_TRUE(fresh.ok()) << firstErrorOf(fresh.diagnostics).message;
   EXPECT_EQ(codesIn(scene), (std::vector<std::int32_t>{5, 2}));
   EXPECT_EQ(readText(scene.string() + ".bak"), sceneText(6));

@@ -66,9 +66,13 @@ struct ScenePlan {
 };
 
 // The content state of a file as it is now (LoadedState::exists false when it
-// does not exist); nullopt, with `error` set, when it cannot be read.
-[[nodiscard]] std::optional<LoadedState> fileState(const std::filesystem::path& path,
-                                                   std::string* error = nullptr);
+// does not exist); no state, and an error naming the file, when it cannot be read.
+struct FileState {
+  std::optional<LoadedState> state;
+  std::vector<Diagnostic> diagnostics;
+  [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
+};
+[[nodiscard]] FileState fileState(const std::filesystem::path& path);
 
 // Every scene directly in `wire_dir` (*.gltf, *.glb; journal temporaries
 // aside) whose joints reference `from`, each such joint recoded to `to`, its

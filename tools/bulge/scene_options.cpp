@@ -34,10 +34,9 @@ std::optional<ProjectCatalogue> loadCatalogueForScene(const ProjectOptions& opti
 }
 
 std::optional<bulgekit::LoadedState> sceneStateBeforeReading(const std::string& path) {
-  std::string error;
-  std::optional<bulgekit::LoadedState> state = bulgekit::fileState(path, &error);
-  if (!state) printError(error);
-  return state;
+  const bulgekit::FileState current = bulgekit::fileState(path);
+  if (!current.ok()) printError(errorText(current.diagnostics));
+  return current.state;
 }
 
 bool saveSceneKeepingBackup(const bulgekit::SceneDocument& document, const std::string& path,
