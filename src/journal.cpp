@@ -23,6 +23,7 @@
 
 #include "journal_impl.h"
 #include "quoting.h"
+#include "status.h"
 
 namespace bulgekit {
 
@@ -31,14 +32,12 @@ namespace fs = std::filesystem;
 ScenePlan planSceneRecode(const fs::path& wire_dir, std::int32_t from, std::int32_t to) {
   ScenePlan plan;
   for (const fs::path& file : sceneFilesIn(wire_dir)) {
-    std::string error;
-    const std::optional<LoadedState> before = fileState(file, &error);
-    if (!before) {
-      Diagnostic d;
-      d.message = error;
-      plan.diagnostics.push_back(std::move(d));
+    FileState read = fileState(file);
+    if (!read.ok()) {
+      plan.diagnostics.push_back(*firstError(read.diagnostics));
       continue;
     }
+    const std::optional<LoadedState> before = read.state;
     SceneLoadResult loaded = loadScene(file);
     if (!loaded.document) {
       for (const Diagnostic& d : loaded.diagnostics) {
@@ -68,7 +67,7 @@ ScenePlan planSceneRecode(const fs::path& wire_dir, std::int32_t from, std::int3
     }
     if (failed) continue;
     // A scene that changed while it was read would be saved from a mix.
-    if (!sameContent(fileState(file).value_or(LoadedState{}), *before)) {
+    if (!sameContent(fileState(file).state.value_or(LoadedState{}), *before)) {
       Diagnostic d;
       d.message = fmt::format("{}: it changed while it was being read; run the command again",
                               file.string());
@@ -85,8 +84,7 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   ProjectEditResult result;
   auto failed = [&](std::string message, int error_number = 0) {
     result.status = EditStatus::kFailed;
-    result.message = std::move(message);
-    result.error_number = error_number;
+    result.diagnostics.push_back(errorDiagnostic(std::move(message), {}, error_number));
     return result;
   };
   ProjectLocks locks;
@@ -96,11 +94,12 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
         error->error_number);
   }
   result.recovery = recoverLocked(project, &file);
-  if (result.recovery.error) return failed(result.recovery.error->message);
+  if (!result.recovery.ok()) return failed(firstErrorMessage(result.recovery.diagnostics));
 
   result.load = loadLockedCatalogue(file, locks.of(file, project));
   if (!result.load.ok()) {
-    return failed(result.load.error->message, result.load.error->error_number);
+    const Diagnostic& error = *firstError(result.load.diagnostics);
+    return failed(error.message, error.error_number);
   }
   result.catalogue = result.load.read.catalogue;
   if (!insideProject(storedPath(project, file.path))) {
@@ -124,14 +123,14 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   const EditOutcome outcome = edit.edit(edited);
   if (outcome.action == EditOutcome::Action::kRefuse) {
     result.status = EditStatus::kRefused;
-    result.message = outcome.message;
+    result.diagnostics.push_back(errorDiagnostic(outcome.message, file.path.string()));
     return result;
   }
   const bool keep = outcome.action == EditOutcome::Action::kKeep;
   if (keep) edited = result.load.read.catalogue;
   if (const Status why = keep ? Status{} : checkCatalogue(edited); !why.ok()) {
     result.status = EditStatus::kInvalid;
-    result.message = why.message();
+    result.diagnostics.push_back(errorDiagnostic(std::string(why.message()), file.path.string()));
     return result;
   }
   // Only the definitions the edit changed are rewritten (docs/format.md, "Edits keep bytes").
@@ -140,7 +139,7 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   result.scene_diagnostics = plan.diagnostics;
   if (hasErrors(plan.diagnostics)) {
     result.status = EditStatus::kRefused;
-    result.message = "some scenes cannot be changed (see above)";
+    result.diagnostics.push_back(errorDiagnostic("some scenes cannot be changed (see above)"));
     return result;
   }
   if (new_bytes == old_bytes.bytes && plan.scenes.empty()) {
@@ -190,9 +189,11 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
                                  error.message()),
                      0);
     }
-    std::string read_error;
-    const std::optional<LoadedState> after = fileState(new_file, &read_error);
-    if (!after) return abandon(read_error + "; nothing was changed", 0);
+    const FileState written = fileState(new_file);
+    if (!written.ok()) {
+      return abandon(firstErrorMessage(written.diagnostics) + "; nothing was changed", 0);
+    }
+    const std::optional<LoadedState> after = written.state;
     JournalScene entry;
     entry.path = storedPath(project, scene.path);
     entry.create = scene.create;
@@ -243,7 +244,8 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   posix::AtomicWrite journal_write;
   const std::string journal_text = journalText(journal);
   journal_write.bytes = journal_text;
-  if (auto error = writeError(posix::writeFileAtomically(journalPath(project), journal_write))) {
+  if (auto error = writeError(posix::writeFileAtomically(journalPath(project), journal_write),
+                              journalPath(project))) {
     return abandon(fmt::format("cannot write the journal: {}; nothing was changed", error->message),
                    error->error_number);
   }
@@ -273,11 +275,11 @@ ProjectEditResult editProject(const CatalogueFile& file, const Project& project,
   if (applied.rolled_back) {
     std::vector<std::string> log;
     result.rolled_back = true;
-    result.message = fmt::format(
+    const std::string message = fmt::format(
         "{}; undone: the catalogue and every scene are as they were before the edit", applied.why);
+    result.diagnostics.push_back(errorDiagnostic(message));
     for (const std::string& note : applied.notes) log.push_back(errlogNote(note));
-    log.push_back(
-        errlogNote(fmt::format("the edit \"{}\" failed: {}", edit.description, result.message)));
+    log.push_back(errlogNote(fmt::format("the edit \"{}\" failed: {}", edit.description, message)));
     (void)appendErrlog(project.errlog(), log);
     result.status = EditStatus::kFailed;
     return result;
@@ -297,40 +299,43 @@ SceneSaveResult saveSceneChecked(const SceneDocument& document, const fs::path& 
   const ProjectLookup lookup = findProjectOfScene(path);
   if (lookup.ok()) {
     if (auto error = lockProject(*lookup.project, nullptr, locks)) {
-      result.message =
+      error->message =
           fmt::format("cannot save {}: {}; the scene is unchanged", quoted(path), error->message);
+      result.diagnostics.push_back(std::move(*error));
       return result;
     }
     result.recovery = recoverLocked(*lookup.project, nullptr);
-    if (result.recovery.error) {
-      result.message =
-          fmt::format("cannot save {}: {}", quoted(path), result.recovery.error->message);
+    if (!result.recovery.ok()) {
+      Diagnostic error = *firstError(result.recovery.diagnostics);
+      error.message = fmt::format("cannot save {}: {}", quoted(path), error.message);
+      result.diagnostics.push_back(std::move(error));
       return result;
     }
   }
-  std::string error;
-  const std::optional<LoadedState> now = fileState(path, &error);
-  if (!now) {
-    result.message = error;
+  FileState current = fileState(path);
+  if (!current.ok()) {
+    result.diagnostics = std::move(current.diagnostics);
     return result;
   }
+  const std::optional<LoadedState> now = current.state;
   if (!sameContent(*now, expected)) {
     result.status = SceneSaveStatus::kStale;
-    result.message = fmt::format(
-        "{} changed on disk since it was read (another command or program saved it meanwhile); "
-        "nothing was written; run the command again",
-        path.string());
+    result.diagnostics.push_back(errorDiagnostic(
+        fmt::format("{} changed on disk since it was read (another command or program saved it "
+                    "meanwhile); nothing was written; run the command again",
+                    path.string()),
+        path.string()));
     return result;
   }
   if (keep_backup && now->exists) {
     // SCENE.bak gets the scene's own mode (docs/projects.md, "One atomic writer").
     if (Status kept = keepBackup(path.string(), path.string() + ".bak"); !kept.ok()) {
-      result.message = kept.message();
+      result.diagnostics.push_back(errorDiagnostic(std::string(kept.message()), path.string()));
       return result;
     }
   }
   if (Status failure = saveScene(document, path); !failure.ok()) {
-    result.message = std::string(failure.message());
+    result.diagnostics = std::move(failure.diagnostics);
     return result;
   }
   result.status = SceneSaveStatus::kSaved;

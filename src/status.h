@@ -1,18 +1,23 @@
 // src/status.h: building a Status (docs/house-style.md, "Results") inside the library.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "bulgekit/diagnostic.h"
 
 namespace bulgekit {
 
-// An error that is about no place in a text, about `file` when it is not empty.
-[[nodiscard]] inline Diagnostic errorDiagnostic(std::string message, std::string file = {}) {
+// An error that is about no place in a text, about `file` when it is not empty,
+// from a system call that failed with `error_number` when that is not 0.
+[[nodiscard]] inline Diagnostic errorDiagnostic(std::string message, std::string file = {},
+                                                int error_number = 0) {
   Diagnostic error;
   error.message = std::move(message);
   error.file = std::move(file);
+  error.error_number = error_number;
   return error;
 }
 
@@ -24,6 +29,21 @@ namespace bulgekit {
 // A Status holding the one error `error`.
 [[nodiscard]] inline Status errorStatus(Diagnostic error) {
   return Status{{std::move(error)}};
+}
+
+// The first error's message among `diagnostics`, as Status::message() says it;
+// empty when there is none.
+[[nodiscard]] inline std::string firstErrorMessage(const std::vector<Diagnostic>& diagnostics) {
+  const Diagnostic* error = firstError(diagnostics);
+  return error != nullptr ? error->message : std::string();
+}
+
+// A Status holding `error` when there is one: for the internal steps of the
+// project layer, which stop at their first error.
+[[nodiscard]] inline Status statusOf(std::optional<Diagnostic> error) {
+  Status status;
+  if (error) status.diagnostics.push_back(std::move(*error));
+  return status;
 }
 
 }  // namespace bulgekit
