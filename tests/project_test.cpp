@@ -28,6 +28,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using posix::kFaultEnvironment;
+using testing::firstErrorMentions;
 using testing::firstErrorOf;
 using testing::readText;
 using testing::writeText;
@@ -208,13 +209,8 @@ TEST_F(ProjectTest, ExplicitDirThatIsNoProjectIsAnErrorWithoutFallback) {
   ::setenv("BULGE_PROJECT", b.root.c_str(), 1);
   const ProjectLookup found = findProject({.project_dir = scratch_ / "plain"});
   ASSERT_FALSE(found.ok());
-  EXPECT_NE(firstErrorOf(found.diagnostics).message.find((scratch_ / "plain").string()),
-            std::string::npos)
-      << firstErrorOf(found.diagnostics).message;
-  EXPECT_NE(firstErrorOf(found.diagnostics).message.find("misc_data"), std::string::npos)
-      << firstErrorOf(found.diagnostics).message;
-  EXPECT_NE(firstErrorOf(found.diagnostics).message.find("bulge init"), std::string::npos)
-      << firstErrorOf(found.diagnostics).message;
+  EXPECT_TRUE(firstErrorMentions(found.diagnostics,
+                                 {(scratch_ / "plain").string(), "misc_data", "bulge init"}));
 }
 
 TEST_F(ProjectTest, EnvironmentComesBeforeTheWalkUp) {
@@ -230,11 +226,8 @@ TEST_F(ProjectTest, EnvironmentComesBeforeTheWalkUp) {
   ::setenv("BULGE_PROJECT", (scratch_ / "missing").c_str(), 1);
   const ProjectLookup bad = findProject({.start = a.root / "sub"});
   ASSERT_FALSE(bad.ok());
-  EXPECT_NE(firstErrorOf(bad.diagnostics).message.find("BULGE_PROJECT"), std::string::npos)
-      << firstErrorOf(bad.diagnostics).message;
-  EXPECT_NE(firstErrorOf(bad.diagnostics).message.find((scratch_ / "missing").string()),
-            std::string::npos)
-      << firstErrorOf(bad.diagnostics).message;
+  EXPECT_TRUE(
+      firstErrorMentions(bad.diagnostics, {"BULGE_PROJECT", (scratch_ / "missing").string()}));
 
   // An empty variable counts as unset.
   ::setenv("BULGE_PROJECT", "", 1);
@@ -283,12 +276,8 @@ TEST_F(ProjectTest, NoProjectFoundSaysWhereItSearched) {
   const ProjectLookup found = findProject({.start = nowhere});
   fs::remove_all(pattern);
   ASSERT_FALSE(found.ok());
-  EXPECT_NE(firstErrorOf(found.diagnostics).message.find(nowhere.string()), std::string::npos)
-      << firstErrorOf(found.diagnostics).message;
-  EXPECT_NE(firstErrorOf(found.diagnostics).message.find("BULGE_PROJECT"), std::string::npos)
-      << firstErrorOf(found.diagnostics).message;
-  EXPECT_NE(firstErrorOf(found.diagnostics).message.find("bulge init"), std::string::npos)
-      << firstErrorOf(found.diagnostics).message;
+  EXPECT_TRUE(
+      firstErrorMentions(found.diagnostics, {nowhere.string(), "BULGE_PROJECT", "bulge init"}));
 }
 
 TEST_F(ProjectTest, SceneUsesItsOwnProject) {
@@ -708,13 +697,8 @@ TEST_F(ProjectTest, InjectedWriteFaultsLeaveTheOldFileAndItsBakIntact) {
     ASSERT_EQ(saved.status, SaveStatus::kFailed);
     ASSERT_NE(firstError(saved.diagnostics), nullptr);
     EXPECT_EQ(firstErrorOf(saved.diagnostics).error_number, c.error_number);
-    EXPECT_NE(firstErrorOf(saved.diagnostics).message.find(project.miscData().string()),
-              std::string::npos)
-        << firstErrorOf(saved.diagnostics).message;
-    EXPECT_NE(firstErrorOf(saved.diagnostics).message.find(c.errno_text), std::string::npos)
-        << firstErrorOf(saved.diagnostics).message;
-    EXPECT_NE(firstErrorOf(saved.diagnostics).message.find("unchanged"), std::string::npos)
-        << firstErrorOf(saved.diagnostics).message;
+    EXPECT_TRUE(firstErrorMentions(saved.diagnostics,
+                                   {project.miscData().string(), c.errno_text, "unchanged"}));
     EXPECT_EQ(readText(project.catalogue()), v2_text);
     EXPECT_EQ(readText(project.miscData() / "bulge_types.bak"), v1_text);
     EXPECT_TRUE(temporariesIn(project.miscData()).empty());

@@ -67,4 +67,16 @@ const Diagnostic& firstErrorOf(const std::vector<Diagnostic>& diagnostics) {
   return error != nullptr ? *error : kNone;
 }
 
+::testing::AssertionResult firstErrorMentions(const std::vector<Diagnostic>& diagnostics,
+                                              std::initializer_list<std::string_view> parts) {
+  const std::string& message = firstErrorOf(diagnostics).message;
+  std::string missing;
+  for (std::string_view part : parts) {
+    if (message.find(part) == std::string::npos) missing += " '" + std::string(part) + "'";
+  }
+  if (missing.empty()) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure()
+         << "the first error lacks" << missing << ": '" << message << "'";
+}
+
 }  // namespace bulgekit::testing

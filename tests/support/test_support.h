@@ -1,8 +1,12 @@
 // Helpers shared by the C++ tests.
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
+#include <initializer_list>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "bulgekit/format.h"
@@ -34,5 +38,10 @@ CommandResult runCommand(const std::string& command_line);
 // The first error among `diagnostics`, or an empty diagnostic when there is
 // none, so that a failed expectation prints an empty text instead of crashing.
 [[nodiscard]] const Diagnostic& firstErrorOf(const std::vector<Diagnostic>& diagnostics);
+
+// Whether the first error among `diagnostics` mentions every one of `parts`;
+// a failure names the parts it lacks and prints the message.
+[[nodiscard]] ::testing::AssertionResult firstErrorMentions(
+    const std::vector<Diagnostic>& diagnostics, std::initializer_list<std::string_view> parts);
 
 }  // namespace bulgekit::testing
