@@ -12,6 +12,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <functional>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -182,6 +183,23 @@ class ProjectTest : public ::testing::Test {
     return Project{root};
   }
 
+  // A project whose catalogue has been saved once, so that it has a backup:
+  // the texts of both, which a failed save must leave as they are.
+  struct SavedOnce {
+    Project project;
+    std::string old_text;
+    std::string old_bak;
+  };
+  void saveOnce(SavedOnce& saved) {
+    saved.project = makeProject("p", writeCatalogue(catalogueOf({flatDefinition("A", 1)})));
+    const CatalogueFile file = projectCatalogue(saved.project);
+    const LoadResult loaded = loadCatalogue(file);
+    ASSERT_TRUE(loaded.ok());
+    ASSERT_TRUE(saveCatalogue(file, catalogueOf({flatDefinition("B", 2)}), loaded.state).ok());
+    saved.old_text = readText(saved.project.catalogue());
+    saved.old_bak = readText(saved.project.miscData() / "bulge_types.bak");
+  }
+
   fs::path scratch_;
   std::optional<std::string> saved_project_;
   std::optional<std::string> saved_fault_;
@@ -189,6 +207,23 @@ class ProjectTest : public ::testing::Test {
 };
 
 // --- discovery -------------------------------------------------------------
+
+// Whether `found` holds the project at `root`, found by `source` when one is given.
+::testing::AssertionResult isProjectAt(const ProjectLookup& found, const fs::path& root,
+                                       std::optional<ProjectSource> source = std::nullopt) {
+  if (!found.ok()) {
+    return ::testing::AssertionFailure()
+           << "no project: " << firstErrorOf(found.diagnostics).message;
+  }
+  if (found.project->root != root) {
+    return ::testing::AssertionFailure() << "found " << found.project->root << ", not " << root;
+  }
+  if (source && found.source != *source) {
+    return ::testing::AssertionFailure() << "found by rule " << static_cast<int>(found.source)
+                                         << ", not by rule " << static_cast<int>(*source);
+  }
+  return ::testing::AssertionSuccess();
+}
 
 TEST_F(ProjectTest, ExplicitDirComesFirst) {
   const Project a = makeProject("a");
@@ -198,9 +233,7 @@ TEST_F(ProjectTest, ExplicitDirComesFirst) {
   ::setenv("BULGE_PROJECT", b.root.c_str(), 1);
   const ProjectLookup found =
       findProject({.project_dir = a.root, .scene = c.wire() / "arm.glb", .start = c.root / "deep"});
-  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
-  EXPECT_EQ(found.project->root, a.root);
-  EXPECT_EQ(found.source, ProjectSource::kExplicit);
+  ASSERT_TRUE(isProjectAt(found, a.root, ProjectSource::kExplicit));
 }
 
 TEST_F(ProjectTest, ExplicitDirThatIsNoProjectIsAnErrorWithoutFallback) {
@@ -219,9 +252,7 @@ TEST_F(ProjectTest, EnvironmentComesBeforeTheWalkUp) {
   fs::create_directories(a.root / "sub");
   ::setenv("BULGE_PROJECT", b.root.c_str(), 1);
   const ProjectLookup found = findProject({.start = a.root / "sub"});
-  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
-  EXPECT_EQ(found.project->root, b.root);
-  EXPECT_EQ(found.source, ProjectSource::kEnvironment);
+  ASSERT_TRUE(isProjectAt(found, b.root, ProjectSource::kEnvironment));
 
   ::setenv("BULGE_PROJECT", (scratch_ / "missing").c_str(), 1);
   const ProjectLookup bad = findProject({.start = a.root / "sub"});
@@ -243,29 +274,23 @@ TEST_F(ProjectTest, WalkUpFindsTheNearestProject) {
   fs::create_directories(outer.root / "models" / "other");
 
   ProjectLookup found = findProject({.start = inner.root / "x" / "y"});
-  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
-  EXPECT_EQ(found.project->root, inner.root);
-  EXPECT_EQ(found.source, ProjectSource::kWalkUp);
+  ASSERT_TRUE(isProjectAt(found, inner.root, ProjectSource::kWalkUp));
 
   found = findProject({.start = outer.root / "models" / "other"});
-  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
-  EXPECT_EQ(found.project->root, outer.root);
+  ASSERT_TRUE(isProjectAt(found, outer.root));
 
   found = findProject({.start = outer.root});
-  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
-  EXPECT_EQ(found.project->root, outer.root);
+  ASSERT_TRUE(isProjectAt(found, outer.root));
 
   // Without a start folder the walk begins at the current directory.
   fs::current_path(inner.root / "x");
   found = findProject();
-  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
-  EXPECT_EQ(found.project->root, inner.root);
+  ASSERT_TRUE(isProjectAt(found, inner.root));
 
   // A relative start is taken from the current directory too.
   fs::current_path(outer.root);
   found = findProject({.start = fs::path("models/other/")});
-  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
-  EXPECT_EQ(found.project->root, outer.root);
+  ASSERT_TRUE(isProjectAt(found, outer.root));
 }
 
 TEST_F(ProjectTest, NoProjectFoundSaysWhereItSearched) {
@@ -288,24 +313,18 @@ TEST_F(ProjectTest, SceneUsesItsOwnProject) {
   ::setenv("BULGE_PROJECT", b.root.c_str(), 1);
 
   ProjectLookup found = findProject({.scene = a.wire() / "arm.glb", .start = c.root});
-  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
-  EXPECT_EQ(found.project->root, a.root);
-  EXPECT_EQ(found.source, ProjectSource::kScene);
+  ASSERT_TRUE(isProjectAt(found, a.root, ProjectSource::kScene));
 
   found = findProjectOfScene(a.wire() / "arms" / "left.gltf");
-  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
-  EXPECT_EQ(found.project->root, a.root);
+  ASSERT_TRUE(isProjectAt(found, a.root));
 
   // A scene outside every project falls back to the environment, then the walk up.
   fs::create_directories(scratch_ / "loose");
   found = findProject({.scene = scratch_ / "loose" / "x.glb", .start = c.root});
-  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
-  EXPECT_EQ(found.project->root, b.root);
+  ASSERT_TRUE(isProjectAt(found, b.root));
   ::unsetenv("BULGE_PROJECT");
   found = findProject({.scene = scratch_ / "loose" / "x.glb", .start = c.root});
-  ASSERT_TRUE(found.ok()) << firstErrorOf(found.diagnostics).message;
-  EXPECT_EQ(found.project->root, c.root);
-  EXPECT_EQ(found.source, ProjectSource::kWalkUp);
+  ASSERT_TRUE(isProjectAt(found, c.root, ProjectSource::kWalkUp));
 }
 
 TEST_F(ProjectTest, CatalogueOverrideWinsAndNeedsNoProject) {
@@ -757,13 +776,12 @@ std::string expectReadOnlyFailure(const Project& project, const std::string& old
 // private mount namespace (EROFS), else the permission bits seen by an
 // unprivileged user (EACCES).
 TEST_F(ProjectTest, ReadOnlyFolderGivesAClearErrorAndKeepsTheFiles) {
-  const Project project = makeProject("p", writeCatalogue(catalogueOf({flatDefinition("A", 1)})));
-  const CatalogueFile file = projectCatalogue(project);
-  LoadResult loaded = loadCatalogue(file);
-  ASSERT_TRUE(loaded.ok());
-  ASSERT_TRUE(saveCatalogue(file, catalogueOf({flatDefinition("B", 2)}), loaded.state).ok());
-  const std::string old_text = readText(project.catalogue());
-  const std::string old_bak = readText(project.miscData() / "bulge_types.bak");
+  SavedOnce saved;
+  ASSERT_NO_FATAL_FAILURE(saveOnce(saved));
+  // Plain references: clang 14 refuses a lambda that captures a structured binding.
+  const Project& project = saved.project;
+  const std::string& old_text = saved.old_text;
+  const std::string& old_bak = saved.old_bak;
 
   if (::geteuid() != 0) {
     ASSERT_EQ(::chmod(project.miscData().c_str(), 0555), 0);
@@ -815,13 +833,12 @@ TEST_F(ProjectTest, ReadOnlyFolderGivesAClearErrorAndKeepsTheFiles) {
 // The permission bits of a read-only folder, as an unprivileged user sees them
 // (the test drops to `nobody` when it runs as root, where chmod stops nothing).
 TEST_F(ProjectTest, ReadOnlyPermissionsGiveAClearErrorAndKeepTheFiles) {
-  const Project project = makeProject("p", writeCatalogue(catalogueOf({flatDefinition("A", 1)})));
-  const CatalogueFile file = projectCatalogue(project);
-  LoadResult loaded = loadCatalogue(file);
-  ASSERT_TRUE(loaded.ok());
-  ASSERT_TRUE(saveCatalogue(file, catalogueOf({flatDefinition("B", 2)}), loaded.state).ok());
-  const std::string old_text = readText(project.catalogue());
-  const std::string old_bak = readText(project.miscData() / "bulge_types.bak");
+  SavedOnce saved;
+  ASSERT_NO_FATAL_FAILURE(saveOnce(saved));
+  // Plain references: clang 14 refuses a lambda that captures a structured binding.
+  const Project& project = saved.project;
+  const std::string& old_text = saved.old_text;
+  const std::string& old_bak = saved.old_bak;
 
   const bool root = ::geteuid() == 0;
   if (root) {
