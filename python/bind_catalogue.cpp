@@ -125,8 +125,9 @@ void bindCatalogue(py::module_& m) {
 
   py::class_<EditReport>(m, "EditReport", "What an edit did.")
       .def_readonly("code", &EditReport::code, "The definition edited (for an add: its code).")
-      .def_readonly("warnings", &EditReport::warnings,
-                    "The edit was made, but e.g. the name is not unique.");
+      .def_property_readonly(
+          "warnings", [](const EditReport& report) { return warningMessages(report.diagnostics); },
+          "The edit was made, but e.g. the name is not unique.");
 
   m.def("read_catalogue", py::overload_cast<std::string_view>(&readCatalogue), py::arg("text"),
         "Reads bulge_types text. Never raises for faulty text: a broken definition is skipped "

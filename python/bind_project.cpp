@@ -123,8 +123,8 @@ EditSummary editProject(const Project& project, const py::function& fn,
                                                                   : exceptions().edit_error;
     raise(type, result.diagnostics);
   }
-  return {statusName(result.status), result.warnings, result.load.read.diagnostics,
-          result.preserved_skipped};
+  return {statusName(result.status), warningMessages(result.diagnostics),
+          result.load.read.diagnostics, result.preserved_skipped};
 }
 
 ProjectQuery query(std::optional<fs::path> project_dir, std::optional<fs::path> start) {

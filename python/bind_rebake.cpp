@@ -126,7 +126,7 @@ void bindRebake(py::module_& m) {
         }
         if (raised) throw std::move(*raised);
         if (!result.ok() && hasErrors(result.diagnostics)) {
-          raise(exceptions().project_error, result.diagnostics.front().message);
+          raise(exceptions().project_error, firstError(result.diagnostics)->message);
         }
         return result;
       },

@@ -36,6 +36,14 @@ const Diagnostic* firstError(const std::vector<Diagnostic>& diagnostics) {
   return nullptr;
 }
 
+std::vector<std::string> warningMessages(const std::vector<Diagnostic>& diagnostics) {
+  std::vector<std::string> messages;
+  for (const Diagnostic& d : diagnostics) {
+    if (d.severity == Severity::kWarning) messages.push_back(d.message);
+  }
+  return messages;
+}
+
 std::string_view Status::message() const {
   const Diagnostic* error = firstError(diagnostics);
   return error ? std::string_view(error->message) : std::string_view();

@@ -62,15 +62,15 @@ Status codeInUse(const Catalogue& catalogue, std::int64_t code, std::optional<st
   return {};
 }
 
-std::vector<std::string> nameWarnings(const Catalogue& catalogue, std::string_view name,
-                                      std::optional<std::size_t> except) {
-  std::vector<std::string> warnings;
+std::vector<Diagnostic> nameWarnings(const Catalogue& catalogue, std::string_view name,
+                                     std::optional<std::size_t> except) {
+  std::vector<Diagnostic> warnings;
   for (std::size_t i = 0; i < catalogue.definitions.size(); ++i) {
     if (except && i == *except) continue;
     const Definition& other = catalogue.definitions[i];
     if (other.name == name) {
-      warnings.push_back(
-          fmt::format("another bulge is also named \"{}\" (code {})", name, other.code));
+      warnings.push_back(warningDiagnostic(
+          fmt::format("another bulge is also named \"{}\" (code {})", name, other.code)));
     }
   }
   return warnings;
@@ -80,12 +80,12 @@ std::vector<std::string> nameWarnings(const Catalogue& catalogue, std::string_vi
 // still passes checkCatalogue(), the reader's own rules, so a refused edit
 // cannot leave half a change behind.
 EditReport commit(Catalogue& catalogue, Catalogue edited, std::int32_t code,
-                  std::vector<std::string> warnings = {}) {
+                  std::vector<Diagnostic> warnings = {}) {
   if (Status why = checkCatalogue(edited); !why.ok()) return failure(std::move(why));
   catalogue = std::move(edited);
   EditReport report;
   report.code = code;
-  report.warnings = std::move(warnings);
+  report.diagnostics = std::move(warnings);
   return report;
 }
 
@@ -234,7 +234,7 @@ EditReport insertDefinition(Catalogue& catalogue, std::size_t index, Definition 
   index = std::min(index, catalogue.definitions.size());
   if (Status why = codeInUse(catalogue, definition.code, std::nullopt); !why.ok())
     return failure(std::move(why));
-  std::vector<std::string> warnings = nameWarnings(catalogue, definition.name, std::nullopt);
+  std::vector<Diagnostic> warnings = nameWarnings(catalogue, definition.name, std::nullopt);
   const std::int32_t code = definition.code;
   // New to this file, whatever it was copied from: its span, if any, is another text's.
   definition.source.reset();
@@ -253,7 +253,7 @@ EditReport renameDefinition(Catalogue& catalogue, std::int32_t code, std::string
   const std::optional<std::size_t> index = indexOf(catalogue, code);
   if (!index) return notFound(code);
   if (Status why = checkName(name); !why.ok()) return failure(std::move(why));
-  std::vector<std::string> warnings = nameWarnings(catalogue, name, index);
+  std::vector<Diagnostic> warnings = nameWarnings(catalogue, name, index);
   Catalogue edited = catalogue;
   edited.definitions[*index].name = std::string(name);
   return commit(catalogue, std::move(edited), code, std::move(warnings));
@@ -278,7 +278,7 @@ EditReport replaceDefinition(Catalogue& catalogue, std::int32_t code, Definition
   }
   if (Status why = codeInUse(catalogue, definition.code, index); !why.ok())
     return failure(std::move(why));
-  std::vector<std::string> warnings = nameWarnings(catalogue, definition.name, index);
+  std::vector<Diagnostic> warnings = nameWarnings(catalogue, definition.name, index);
   const std::int32_t new_code = definition.code;
   Catalogue edited = catalogue;
   // It takes the place of the one it replaces, in the file too.

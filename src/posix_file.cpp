@@ -196,6 +196,8 @@ Faults faultsFromEnvironment() {
       faults.write_fail_after = *bytes;
     } else if (item == "fsync_fail") {
       faults.fsync_fail = true;
+    } else if (item == "folder_fsync_fail") {
+      faults.folder_fsync_fail = true;
     } else if (item == "readonly") {
       faults.readonly = true;
     } else if (item == "exit_after_temp") {
@@ -496,7 +498,8 @@ WriteResult writeFileAtomically(const fs::path& path, const AtomicWrite& write) 
     folders.push_back(backup->file.parent_path());
   }
   for (const fs::path& folder : folders) {
-    if (auto error = fsyncFolder(folder)) {
+    const std::optional<int> error = faults.folder_fsync_fail ? EIO : fsyncFolder(folder);
+    if (error) {
       result.warnings.push_back(fmt::format("wrote {}, but flushing the folder {} failed: {}",
                                             quoted(target), quoted(folder), errnoText(*error)));
     }

@@ -129,6 +129,7 @@ struct WriteTarget {
 struct Faults {
   std::optional<std::uint64_t> write_fail_after;  // bytes of temporary files, over one write
   bool fsync_fail = false;
+  bool folder_fsync_fail = false;  // flushing the folder after the rename: a warning, not a failure
   bool readonly = false;
   bool exit_after_temporary = false;
   // Test-only: the process exits with kExitAfterCreate right after creating the temporary file,

@@ -284,7 +284,9 @@ SaveResult saveAt(const CatalogueFile& file, const Target& target, const Catalog
   if (auto error = writeError(written, target.file)) {
     return failWith(SaveStatus::kFailed, unchanged(std::move(*error)));
   }
-  result.warnings = std::move(written.warnings);
+  for (std::string& warning : written.warnings) {
+    result.diagnostics.push_back(warningDiagnostic(std::move(warning), target.file.string()));
+  }
 
   result.status = SaveStatus::kSaved;
   result.state = contentState(text);
@@ -573,11 +575,10 @@ EditResult editCatalogue(const CatalogueFile& file,
   }
 
   SaveResult saved = saveAt(file, target, edited, result.load.state);
-  result.warnings = std::move(saved.warnings);
+  result.diagnostics = std::move(saved.diagnostics);
   if (!saved.ok()) {
     result.status =
         saved.status == SaveStatus::kInvalid ? EditStatus::kInvalid : EditStatus::kFailed;
-    result.diagnostics = std::move(saved.diagnostics);
     return result;
   }
   result.status = EditStatus::kSaved;

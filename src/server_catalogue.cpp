@@ -177,7 +177,7 @@ void CatalogueStore::requireConfirm(const std::vector<SceneReference>& reference
 
 json warningsJson(const EditReport& report) {
   json out = json::array();
-  for (const std::string& warning : report.warnings) out.push_back(warning);
+  for (const std::string& warning : warningMessages(report.diagnostics)) out.push_back(warning);
   return out;
 }
 

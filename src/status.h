@@ -21,6 +21,13 @@ namespace bulgekit {
   return error;
 }
 
+// A warning that is about no place in a text, about `file` when it is not empty.
+[[nodiscard]] inline Diagnostic warningDiagnostic(std::string message, std::string file = {}) {
+  Diagnostic warning = errorDiagnostic(std::move(message), std::move(file));
+  warning.severity = Severity::kWarning;
+  return warning;
+}
+
 // A Status holding one error, about `file` when it is not empty.
 [[nodiscard]] inline Status errorStatus(std::string message, std::string file = {}) {
   return Status{{errorDiagnostic(std::move(message), std::move(file))}};

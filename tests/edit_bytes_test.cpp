@@ -279,12 +279,12 @@ TEST(EditBytes, ADuplicateNameIsAWarning) {
   Catalogue catalogue = handMade();
   const EditReport added = addDefinition(catalogue, "B");
   ASSERT_TRUE(added.ok());
-  ASSERT_EQ(added.warnings.size(), 1u);
-  EXPECT_EQ(added.warnings[0], "another bulge is also named \"B\" (code 2)");
+  ASSERT_EQ(warningMessages(added.diagnostics).size(), 1u);
+  EXPECT_EQ(warningMessages(added.diagnostics)[0], "another bulge is also named \"B\" (code 2)");
   const EditReport renamed = renameDefinition(catalogue, 3, "A");
   ASSERT_TRUE(renamed.ok());
-  ASSERT_EQ(renamed.warnings.size(), 1u);
-  EXPECT_EQ(renamed.warnings[0], "another bulge is also named \"A\" (code 1)");
+  ASSERT_EQ(warningMessages(renamed.diagnostics).size(), 1u);
+  EXPECT_EQ(warningMessages(renamed.diagnostics)[0], "another bulge is also named \"A\" (code 1)");
 }
 
 }  // namespace

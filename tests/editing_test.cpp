@@ -120,8 +120,9 @@ TEST(EditingAdd, DuplicateNameIsAWarning) {
   Catalogue catalogue = sample();
   const EditReport report = addDefinition(catalogue, "Biceps");
   ASSERT_TRUE(report.ok());
-  ASSERT_EQ(report.warnings.size(), 1u);
-  EXPECT_NE(report.warnings[0].find("also named \"Biceps\" (code 9)"), std::string::npos);
+  const std::vector<std::string> warnings = warningMessages(report.diagnostics);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("also named \"Biceps\" (code 9)"), std::string::npos);
 }
 
 TEST(EditingRename, RenamesAndRefuses) {

@@ -555,7 +555,7 @@ TEST_F(ProjectTest, SaveKeepsThePreviousVersionAsBak) {
   ASSERT_TRUE(loaded.ok());
   SaveResult saved = saveCatalogue(file, v2, loaded.state);
   ASSERT_TRUE(saved.ok()) << firstErrorOf(saved.diagnostics).message;
-  EXPECT_TRUE(saved.warnings.empty());
+  EXPECT_TRUE(warningMessages(saved.diagnostics).empty());
   EXPECT_EQ(readText(project.catalogue()), writeCatalogue(v2));
   EXPECT_EQ(readText(project.miscData() / "bulge_types.bak"), writeCatalogue(v1));
   EXPECT_EQ(saved.state.size, writeCatalogue(v2).size());
@@ -568,6 +568,37 @@ TEST_F(ProjectTest, SaveKeepsThePreviousVersionAsBak) {
   EXPECT_EQ(readText(project.miscData() / "bulge_types.bak"), writeCatalogue(v2));
   EXPECT_TRUE(temporariesIn(project.miscData()).empty());
   EXPECT_EQ(readCatalogue(readText(project.catalogue())).catalogue, v3);
+}
+
+// A folder that cannot be flushed after the rename: the file is saved, and
+// the save says so in a warning naming the file and the folder.
+TEST_F(ProjectTest, AFolderThatCannotBeFlushedIsAWarning) {
+  const Project project = makeProject("p", writeCatalogue(catalogueOf({flatDefinition("A", 1)})));
+  const CatalogueFile file = projectCatalogue(project);
+  const LoadResult loaded = loadCatalogue(file);
+  ASSERT_TRUE(loaded.ok());
+  const Catalogue edited = catalogueOf({flatDefinition("B", 2)});
+  setFault("folder_fsync_fail");
+  const SaveResult saved = saveCatalogue(file, edited, loaded.state);
+  clearFault();
+  ASSERT_TRUE(saved.ok()) << firstErrorOf(saved.diagnostics).message;
+  const std::vector<std::string> warnings = warningMessages(saved.diagnostics);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("flushing the folder"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[0].find(project.miscData().string()), std::string::npos) << warnings[0];
+  EXPECT_EQ(saved.diagnostics[0].file, project.catalogue().string());
+  EXPECT_EQ(readText(project.catalogue()), writeCatalogue(edited));
+
+  // An edit passes the save's warning on.
+  setFault("folder_fsync_fail");
+  const EditResult result = editCatalogue(file, [](Catalogue& catalogue) {
+    catalogue.definitions.push_back(flatDefinition("C", 3));
+    return EditOutcome::save();
+  });
+  clearFault();
+  ASSERT_EQ(result.status, EditStatus::kSaved) << firstErrorOf(result.diagnostics).message;
+  ASSERT_EQ(warningMessages(result.diagnostics).size(), 1u);
+  EXPECT_NE(warningMessages(result.diagnostics)[0].find("flushing the folder"), std::string::npos);
 }
 
 TEST_F(ProjectTest, SaveKeepsTheFileMode) {

@@ -66,6 +66,9 @@ struct [[nodiscard]] Status {
 // The first error among `diagnostics`, nullptr when there is none.
 [[nodiscard]] const Diagnostic* firstError(const std::vector<Diagnostic>& diagnostics);
 
+// The messages of the warnings among `diagnostics`, in their order.
+[[nodiscard]] std::vector<std::string> warningMessages(const std::vector<Diagnostic>& diagnostics);
+
 // The 1-based column of the byte at `offset` on the line that starts at byte
 // `line_start` (requires line_start <= offset). Never negative, whatever the
 // line's length: past 2^31 bytes it goes on counting.

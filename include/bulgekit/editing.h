@@ -33,11 +33,11 @@ namespace bulgekit {
 // What an edit did. On failure the catalogue is unchanged and the error in
 // `diagnostics` is the rule broken (the message of the check* function of
 // catalogue.h when a rule of the format was broken, prefixed with what was
-// being edited).
+// being edited). A warning there says the edit was made, but e.g. the name is
+// not unique.
 struct EditReport {
   std::vector<Diagnostic> diagnostics;
-  std::int32_t code = 0;              // the definition edited (for an add: its new code)
-  std::vector<std::string> warnings;  // the edit was made, but e.g. the name is not unique
+  std::int32_t code = 0;  // the definition edited (for an add: its new code)
   [[nodiscard]] bool ok() const { return !hasErrors(diagnostics); }
 };
 

@@ -196,10 +196,11 @@ enum class SaveStatus {
 
 struct SaveResult {
   SaveStatus status = SaveStatus::kFailed;
-  std::vector<Diagnostic> diagnostics;  // an error for every status but kSaved
-  LoadedState state;                    // the file's state after a save, for the next save
-  std::size_t preserved_skipped = 0;    // skipped definitions written back verbatim
-  std::vector<std::string> warnings;    // the save happened, but e.g. the folder flush failed
+  // An error for every status but kSaved; a warning when the save happened
+  // but, e.g., the folder flush failed.
+  std::vector<Diagnostic> diagnostics;
+  LoadedState state;                  // the file's state after a save, for the next save
+  std::size_t preserved_skipped = 0;  // skipped definitions written back verbatim
   [[nodiscard]] bool ok() const { return status == SaveStatus::kSaved; }
 };
 
@@ -246,13 +247,13 @@ enum class EditStatus {
 struct EditResult {
   EditStatus status = EditStatus::kFailed;
   // An error for kRefused (the edit's reason), kInvalid (the rule broken) and
-  // kFailed (with the errno of a system error in its error_number).
+  // kFailed (with the errno of a system error in its error_number); warnings
+  // from the save (e.g. the folder flush failed) whatever the status.
   std::vector<Diagnostic> diagnostics;
   LoadResult load;      // what the transaction read (diagnostics, installed default, ...)
   Catalogue catalogue;  // as saved; as loaded when nothing was saved
   LoadedState state;    // of the file when the transaction ended
   std::size_t preserved_skipped = 0;  // skipped definitions written back verbatim
-  std::vector<std::string> warnings;  // from the save
   [[nodiscard]] bool ok() const {
     return status == EditStatus::kSaved || status == EditStatus::kUnchanged;
   }

@@ -56,6 +56,13 @@ ed_expect 2 "a failed fsync"
 ed_expect_err "Input/output error" "the error names the failed flush"
 ed_expect_unchanged "$P" "a failed fsync"
 
+ed_section "a folder that cannot be flushed after the rename"
+ed_fault folder_fsync_fail add "Flushed" --project "$P"
+ed_expect 0 "a failed folder flush still saves"
+ed_expect_err "warning: wrote" "the warning says the file was written"
+ed_expect_err "flushing the folder" "the warning names the failed folder flush"
+if grep -qF "Flushed" "$CAT"; then ed_pass; else ed_fail "a failed folder flush: not saved"; fi
+
 ed_section "a read-only misc_data/"
 ed_snapshot "$P"
 ed_fault readonly rm 1 --project "$P"

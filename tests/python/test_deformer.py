@@ -1,6 +1,7 @@
 """The deformer on numpy arrays: the same frames as `bulge deform`, no copies, the GIL released."""
 import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -99,14 +100,17 @@ def test_the_gil_is_released_while_a_frame_is_deformed(arm):
     pose = scene.pose(0, "elbow_bend", 1.0)
     out = np.empty((bound.vertex_count, 3), dtype=np.float32)
     bound.deform(pose, out=out)  # the first frame sizes the scratch
-    # The watcher must be scheduled within the call, which a loaded machine
-    # may not do in one try: up to ten tries, each of which, without the GIL
-    # released, counts exactly 0.
+    # The watcher must be scheduled within the call (a millisecond or two),
+    # which a loaded machine may not do for a while: ten tries in a row once
+    # all missed while other tests ran on both cores. So up to 40 tries, 50 ms
+    # apart, spread over two seconds of load; without the GIL released, every
+    # one of them counts exactly 0.
     counts = []
-    for _ in range(10):
+    for _ in range(40):
         counts.append(count_while_inside(bound, pose, out))
         if counts[-1] > 0:
             break
+        time.sleep(0.05)
     assert max(counts) > 0, counts
 
 

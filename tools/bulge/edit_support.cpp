@@ -282,7 +282,9 @@ int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes) {
         target.file, bulgekit::Project{*target.root}, {spec.description, edit, spec.plan_scenes});
     const int exit_code = reportProjectEdit(target, result);
     if (exit_code != kExitOk) return exit_code;
-    for (const std::string& warning : report.warnings) printError("warning: " + warning);
+    for (const std::string& warning : bulgekit::warningMessages(report.diagnostics)) {
+      printError("warning: " + warning);
+    }
     reportPreserved(target.file, result.preserved_skipped);
     return spec.done_scenes(report, result);
   }
@@ -290,8 +292,12 @@ int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes) {
   reportLoad(target.file, result.load);
   if (result.status == bulgekit::EditStatus::kSaved ||
       result.status == bulgekit::EditStatus::kUnchanged) {
-    for (const std::string& warning : report.warnings) printError("warning: " + warning);
-    for (const std::string& warning : result.warnings) printError("warning: " + warning);
+    for (const std::string& warning : bulgekit::warningMessages(report.diagnostics)) {
+      printError("warning: " + warning);
+    }
+    for (const std::string& warning : bulgekit::warningMessages(result.diagnostics)) {
+      printError("warning: " + warning);
+    }
     reportPreserved(target.file, result.preserved_skipped);
     return spec.done(report, result);
   }
@@ -560,7 +566,9 @@ int runMerge(const EditTarget& target, const MergeSpec& spec) {
       printError(errorText(result.diagnostics));
       return kExitUsage;
   }
-  for (const std::string& warning : result.warnings) printError("warning: " + warning);
+  for (const std::string& warning : bulgekit::warningMessages(result.diagnostics)) {
+    printError("warning: " + warning);
+  }
   reportPreserved(target.file, result.preserved_skipped);
   if (spec.json) {
     printMergeJson(target, spec, out);
