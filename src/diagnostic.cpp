@@ -36,6 +36,11 @@ const Diagnostic* firstError(const std::vector<Diagnostic>& diagnostics) {
   return nullptr;
 }
 
+std::string firstErrorMessage(const std::vector<Diagnostic>& diagnostics) {
+  const Diagnostic* error = firstError(diagnostics);
+  return error != nullptr ? error->message : std::string();
+}
+
 std::vector<std::string> warningMessages(const std::vector<Diagnostic>& diagnostics) {
   std::vector<std::string> messages;
   for (const Diagnostic& d : diagnostics) {

@@ -38,13 +38,6 @@ namespace bulgekit {
   return Status{{std::move(error)}};
 }
 
-// The first error's message among `diagnostics`, as Status::message() says it;
-// empty when there is none.
-[[nodiscard]] inline std::string firstErrorMessage(const std::vector<Diagnostic>& diagnostics) {
-  const Diagnostic* error = firstError(diagnostics);
-  return error != nullptr ? error->message : std::string();
-}
-
 // A Status holding `error` when there is one: for the internal steps of the
 // project layer, which stop at their first error.
 [[nodiscard]] inline Status statusOf(std::optional<Diagnostic> error) {

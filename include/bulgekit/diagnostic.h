@@ -66,6 +66,10 @@ struct [[nodiscard]] Status {
 // The first error among `diagnostics`, nullptr when there is none.
 [[nodiscard]] const Diagnostic* firstError(const std::vector<Diagnostic>& diagnostics);
 
+// The first error's message among `diagnostics`, as Status::message() says it;
+// empty when there is none.
+[[nodiscard]] std::string firstErrorMessage(const std::vector<Diagnostic>& diagnostics);
+
 // The messages of the warnings among `diagnostics`, in their order.
 [[nodiscard]] std::vector<std::string> warningMessages(const std::vector<Diagnostic>& diagnostics);
 

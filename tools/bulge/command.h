@@ -32,10 +32,6 @@ int& exitCode();
 // Prints `bulge: MESSAGE` on stderr.
 void printError(std::string_view message);
 
-// The first error's message among `diagnostics`, empty when there is none: a
-// failure of the project layer is printed as this message alone (it names its file).
-[[nodiscard]] std::string errorText(const std::vector<bulgekit::Diagnostic>& diagnostics);
-
 // Prints each diagnostic on stderr as FILE:LINE:COL: error: MESSAGE.
 void printDiagnostics(std::string_view file, const std::vector<bulgekit::Diagnostic>& diagnostics);
 

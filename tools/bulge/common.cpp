@@ -9,11 +9,6 @@ void printError(std::string_view message) {
   std::cerr << "bulge: " << message << '\n';
 }
 
-std::string errorText(const std::vector<bulgekit::Diagnostic>& diagnostics) {
-  const bulgekit::Diagnostic* error = bulgekit::firstError(diagnostics);
-  return error != nullptr ? error->message : std::string();
-}
-
 void printDiagnostics(std::string_view file, const std::vector<bulgekit::Diagnostic>& diagnostics) {
   for (const bulgekit::Diagnostic& d : diagnostics) {
     // A scene's diagnostics carry its name at the start of the message (docs/scenes.md), for

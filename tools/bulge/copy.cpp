@@ -33,7 +33,7 @@ int runCopy(const CopyOptions& options) {
   if (!source) return kExitUsage;
   const bulgekit::LoadResult load = bulgekit::loadCatalogue(source->file);
   if (!load.ok()) {
-    printError(errorText(load.diagnostics));
+    printError(bulgekit::firstErrorMessage(load.diagnostics));
     return kExitUsage;
   }
   reportLoad(source->file, load);

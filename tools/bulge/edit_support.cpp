@@ -211,7 +211,7 @@ int reportProjectEdit(const EditTarget& target, const bulgekit::ProjectEditResul
       result.status == bulgekit::EditStatus::kUnchanged) {
     return kExitOk;
   }
-  const std::string message = errorText(result.diagnostics);
+  const std::string message = bulgekit::firstErrorMessage(result.diagnostics);
   if (reportRefusal(result.status, message)) return kExitFaulty;
   for (const std::string& note : result.notes) printError(note);
   printError("error: " + message);
@@ -301,7 +301,7 @@ int runCatalogueEdit(const EditTarget& target, const EditSpec& spec, bool yes) {
     reportPreserved(target.file, result.preserved_skipped);
     return spec.done(report, result);
   }
-  const std::string message = errorText(result.diagnostics);
+  const std::string message = bulgekit::firstErrorMessage(result.diagnostics);
   if (reportRefusal(result.status, message)) return kExitFaulty;
   printError(message);
   return kExitUsage;
@@ -560,10 +560,11 @@ int runMerge(const EditTarget& target, const MergeSpec& spec) {
       break;
     case bulgekit::EditStatus::kRefused:
     case bulgekit::EditStatus::kInvalid:
-      printError(fmt::format("refused: {}; nothing was changed", errorText(result.diagnostics)));
+      printError(fmt::format("refused: {}; nothing was changed",
+                             bulgekit::firstErrorMessage(result.diagnostics)));
       return kExitFaulty;
     case bulgekit::EditStatus::kFailed:
-      printError(errorText(result.diagnostics));
+      printError(bulgekit::firstErrorMessage(result.diagnostics));
       return kExitUsage;
   }
   for (const std::string& warning : bulgekit::warningMessages(result.diagnostics)) {

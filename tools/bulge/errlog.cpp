@@ -39,7 +39,7 @@ int runErrlog(const ErrlogOptions& options, bool tail_given) {
   if (!options.clear || tail) {
     const bulgekit::ErrlogLines lines = bulgekit::readErrlog(errlog, tail);
     if (!lines.ok()) {
-      printError(errorText(lines.diagnostics));
+      printError(bulgekit::firstErrorMessage(lines.diagnostics));
       return kExitUsage;
     }
     for (const std::string& line : lines.lines) std::cout << line << '\n';

@@ -11,7 +11,7 @@ namespace {
 int runInit(const std::string& dir) {
   bulgekit::InitResult result = bulgekit::initProject(dir.empty() ? "." : dir);
   if (!result.ok()) {
-    printError(errorText(result.diagnostics));
+    printError(bulgekit::firstErrorMessage(result.diagnostics));
     return kExitUsage;
   }
   const auto& root = result.project.root;

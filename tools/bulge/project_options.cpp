@@ -22,7 +22,7 @@ std::optional<bulgekit::CatalogueLookup> lookUpCatalogue(
   if (!options.catalogue.empty()) override_path = options.catalogue;
   bulgekit::CatalogueLookup lookup = bulgekit::resolveCatalogue(override_path, query);
   if (!lookup.ok()) {
-    printError(errorText(lookup.diagnostics));
+    printError(bulgekit::firstErrorMessage(lookup.diagnostics));
     return std::nullopt;
   }
   // The project found, and the one whose misc_data/ holds the catalogue, when another.
@@ -68,7 +68,7 @@ void addCatalogueFileArgument(CLI::App* command, std::string& file) {
 bool reportRecovery(const bulgekit::RecoveryReport& recovery) {
   for (const std::string& note : recovery.notes) printError(note);
   if (!recovery.ok()) {
-    printError("error: " + errorText(recovery.diagnostics));
+    printError("error: " + bulgekit::firstErrorMessage(recovery.diagnostics));
     return false;
   }
   return true;
@@ -84,7 +84,7 @@ std::optional<ProjectCatalogue> loadProjectCatalogue(
   if (!lookup) return std::nullopt;
   bulgekit::LoadResult load = bulgekit::loadCatalogue(*lookup->file);
   if (!load.ok()) {
-    printError(errorText(load.diagnostics));
+    printError(bulgekit::firstErrorMessage(load.diagnostics));
     return std::nullopt;
   }
   if (load.installed_default) {

@@ -141,7 +141,7 @@ int runRebake(const RebakeOptions& options) {
   if (projects.empty()) {
     const bulgekit::ProjectLookup lookup = bulgekit::findProject();
     if (!lookup.project) {
-      printError(errorText(lookup.diagnostics));
+      printError(bulgekit::firstErrorMessage(lookup.diagnostics));
       return kExitUsage;
     }
     projects.push_back(lookup.project->root);

@@ -35,7 +35,7 @@ int runRefs(const RefsOptions& options) {
   }
   const bulgekit::LoadResult load = bulgekit::loadCatalogue(target->file);
   if (!load.ok()) {
-    printError(errorText(load.diagnostics));
+    printError(bulgekit::firstErrorMessage(load.diagnostics));
     return kExitUsage;
   }
   reportLoad(target->file, load);

@@ -35,7 +35,7 @@ std::optional<ProjectCatalogue> loadCatalogueForScene(const ProjectOptions& opti
 
 std::optional<bulgekit::LoadedState> sceneStateBeforeReading(const std::string& path) {
   const bulgekit::FileState current = bulgekit::fileState(path);
-  if (!current.ok()) printError(errorText(current.diagnostics));
+  if (!current.ok()) printError(bulgekit::firstErrorMessage(current.diagnostics));
   return current.state;
 }
 
@@ -47,7 +47,7 @@ bool saveSceneKeepingBackup(const bulgekit::SceneDocument& document, const std::
   if (saved.ok()) return true;
   failure_exit = saved.status == bulgekit::SceneSaveStatus::kStale ? kExitFaulty : kExitUsage;
   printError((saved.status == bulgekit::SceneSaveStatus::kStale ? "refused: " : "") +
-             errorText(saved.diagnostics));
+             bulgekit::firstErrorMessage(saved.diagnostics));
   return false;
 }
 

@@ -41,7 +41,7 @@ int runServe(const ServeOptions& options) {
   if (!options.project.empty()) query.project_dir = options.project;
   const bulgekit::ProjectLookup lookup = bulgekit::findProject(query);
   if (!lookup.ok()) {
-    printError(errorText(lookup.diagnostics));
+    printError(bulgekit::firstErrorMessage(lookup.diagnostics));
     return kExitUsage;
   }
   if (!recoverProjectAt(lookup.project->root)) return kExitUsage;
