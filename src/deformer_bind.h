@@ -60,6 +60,14 @@ inline Vec3 load3(const float* at) {
 inline void store3(float* at, const Vec3& v) {
   for (int c = 0; c < 3; ++c) at[c] = static_cast<float>(v[c]);
 }
+// The same for a vector of the blocked arrays (at = array + vectorAt(i)):
+// x, y and z kBlock floats apart.
+inline Vec3 loadBlocked(const float* at) {
+  return {at[0], at[kBlock], at[2 * kBlock]};
+}
+inline void storeBlocked(float* at, const Vec3& v) {
+  for (std::size_t c = 0; c < 3; ++c) at[c * kBlock] = static_cast<float>(v[c]);
+}
 
 // --- joints (deformer_joints.cpp)
 

@@ -66,8 +66,9 @@ bool deformFrameReference(const BoundMesh& bound, const Pose& pose, std::span<co
   // Each field's ranges are sorted; walk them alongside the vertices.
   std::vector<std::size_t> cursor(data.fields.size(), 0);
   for (std::size_t i = 0; i < data.vertex_count; ++i) {
-    Vec3 x = load3(&data.positions[3 * i]);
-    Vec3 normal = load3(&data.normals[3 * i]);
+    const Vec3 rest = loadBlocked(&data.positions[vectorAt(i)]);
+    Vec3 x = rest;
+    Vec3 normal = loadBlocked(&data.normals[vectorAt(i)]);
     for (std::size_t f = 0; f < data.fields.size(); ++f) {
       const FieldStore& store = data.fields[f];
       std::size_t& r = cursor[f];
@@ -77,8 +78,7 @@ bool deformFrameReference(const BoundMesh& bound, const Pose& pose, std::span<co
       Vec3 delta;
       if (store.compact) {
         const Vec3 axis = {store.axis[0], store.axis[1], store.axis[2]};
-        const Vec3 e =
-            sub(load3(&data.positions[3 * i]), {store.origin[0], store.origin[1], store.origin[2]});
+        const Vec3 e = sub(rest, {store.origin[0], store.origin[1], store.origin[2]});
         delta = add(scale(e, store.positions[2 * vertex]),
                     scale(axis, store.positions[2 * vertex + 1]));
       } else {
@@ -90,7 +90,7 @@ bool deformFrameReference(const BoundMesh& bound, const Pose& pose, std::span<co
     Vec3 skinned{};
     Vec3 skinned_normal{};
     for (std::size_t s = 0; s < influences; ++s) {
-      const double w = data.weights[i * influences + s];
+      const double w = data.weights[weightAt(i, influences) + s * kBlock];
       const Mat4& m = pose.skinning[data.joints[i * influences + s]];
       for (std::size_t r = 0; r < 3; ++r) {
         skinned[r] += w * (m[r] * x[0] + m[4 + r] * x[1] + m[8 + r] * x[2] + m[12 + r]);

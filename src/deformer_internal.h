@@ -21,6 +21,29 @@ inline constexpr std::size_t kPadFloats = 4;
 // Pieces are at most this long.
 inline constexpr std::uint32_t kMaxPieceLength = 2048;
 
+// Rest positions, normals and weights are stored in blocks of 16 vertices of
+// internal order, each component (each weight slot) 16 consecutive floats,
+// so that the kernels' groups of vertices on the same joints load them as
+// structure of arrays with no transpose (docs/deformer.md, "Data layout").
+inline constexpr std::size_t kBlock = 16;
+
+// Where component 0 (x) of internal vertex i's position or normal is; y and
+// z follow at + kBlock and + 2 · kBlock.
+constexpr std::size_t vectorAt(std::size_t i) {
+  return 3 * kBlock * (i / kBlock) + i % kBlock;
+}
+
+// Where slot 0 of internal vertex i's weights is; slot s at + s · kBlock.
+constexpr std::size_t weightAt(std::size_t i, std::size_t influences) {
+  return influences * kBlock * (i / kBlock) + i % kBlock;
+}
+
+// The floats of `count` vertices' 3-vectors (of `influences` weights) in
+// blocks: whole blocks, the last one's unused lanes zero.
+constexpr std::size_t blockedFloats(std::size_t count, std::size_t per_vertex) {
+  return per_vertex * kBlock * ((count + kBlock - 1) / kBlock);
+}
+
 // A stretch of internal vertex order [begin, end) over which the same fields
 // are non-zero: field_refs[refs_begin, refs_begin + refs_count). Its vertices
 // map to consecutive original vertices from out_begin, or, when `scattered`,
@@ -49,17 +72,17 @@ struct FieldRef {
   float axis[3] = {};    // a, for compact fields
 };
 
-// The arrays a frame reads, in internal (bone-sorted) vertex order. The float
-// arrays (the fields' too) are padded with 4 floats, so that a 16-byte load at
-// the last vertex stays inside them.
+// The arrays a frame reads, in internal (bone-sorted) vertex order. The
+// fields' arrays are padded with 4 floats, so that a 16-byte load at the last
+// vertex stays inside them; the blocked arrays end with a whole block.
 struct FrameLayout {
   std::size_t vertex_count = 0;
   std::size_t joint_count = 0;
   int influences = 4;
-  const float* positions = nullptr;       // 3 per vertex
-  const float* normals = nullptr;         // 3 per vertex
+  const float* positions = nullptr;       // 3 per vertex, in blocks (vectorAt)
+  const float* normals = nullptr;         // 3 per vertex, in blocks (vectorAt)
   const std::uint16_t* joints = nullptr;  // `influences` per vertex
-  const float* weights = nullptr;         // `influences` per vertex
+  const float* weights = nullptr;         // `influences` per vertex, in blocks (weightAt)
   const std::uint32_t* order = nullptr;   // internal index -> original index
   std::size_t field_floats = 0;           // floats stored for all fields' position deltas
   std::span<const Piece> pieces;          // cover [0, vertex_count) in order
@@ -91,10 +114,10 @@ struct BoundData {
   std::size_t vertex_count = 0;
   int influences = 4;
   detail::Buffer<std::uint32_t> order;  // internal index -> original index
-  detail::Buffer<float> positions;      // internal order, padded
-  detail::Buffer<float> normals;        // internal order, padded
+  detail::Buffer<float> positions;      // internal order, in blocks (detail::vectorAt)
+  detail::Buffer<float> normals;        // internal order, in blocks
   detail::Buffer<std::uint16_t> joints;
-  detail::Buffer<float> weights;
+  detail::Buffer<float> weights;  // internal order, in blocks (detail::weightAt)
   std::vector<detail::FieldStore> fields;
   std::size_t field_floats = 0;
   std::vector<detail::Piece> pieces;

@@ -29,9 +29,10 @@ void scalarPieces(const FrameLayout& layout, const float* palette, const float* 
       const std::size_t k = v - piece.begin;
       float x[3];
       float n[3];
-      for (int c = 0; c < 3; ++c) {
-        x[c] = layout.positions[3 * std::size_t{v} + c];
-        if constexpr (kNormals) n[c] = layout.normals[3 * std::size_t{v} + c];
+      const std::size_t at = vectorAt(v);
+      for (std::size_t c = 0; c < 3; ++c) {
+        x[c] = layout.positions[at + c * kBlock];
+        if constexpr (kNormals) n[c] = layout.normals[at + c * kBlock];
       }
       const float rest[3] = {x[0], x[1], x[2]};
       for (std::uint32_t r = 0; r < piece.refs_count; ++r) {
@@ -50,10 +51,10 @@ void scalarPieces(const FrameLayout& layout, const float* palette, const float* 
       }
       float m[16] = {};
       const std::uint16_t* joints = layout.joints + std::size_t{v} * kInfluences;
-      const float* weights = layout.weights + std::size_t{v} * kInfluences;
+      const float* weights = layout.weights + weightAt(v, kInfluences);
       for (int s = 0; s < kInfluences; ++s) {
         const float* matrix = palette + 16 * std::size_t{joints[s]};
-        const float w = weights[s];
+        const float w = weights[s * kBlock];
         for (int e = 0; e < 16; ++e) m[e] += w * matrix[e];
       }
       for (int r = 0; r < 3; ++r) {

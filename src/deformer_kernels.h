@@ -37,11 +37,13 @@ PiecesFn choose(int influences, bool normals) {
   return normals ? k4Normals : k4;
 }
 
-// Where one piece's arrays start: its fields, its vertices' rest positions,
-// normals, slots, and its outputs (nout null without normals).
+// One piece's arrays: its fields, its first vertex in internal order, the
+// blocked arrays (whole, for vectorAt and weightAt of begin + k), where its
+// joints start, and its outputs (nout null without normals).
 struct PieceArrays {
   const FieldRef* refs;
   std::uint32_t refs_count;
+  std::size_t begin;
   std::size_t count;  // vertices
   const float* positions;
   const float* normals;
@@ -59,11 +61,12 @@ template <int kInfluences, bool kNormals>
   const Piece& piece = layout.pieces[p];
   return {layout.field_refs.data() + piece.refs_begin,
           piece.refs_count,
+          piece.begin,
           std::size_t{piece.end - piece.begin},
-          layout.positions + 3 * std::size_t{piece.begin},
-          layout.normals + 3 * std::size_t{piece.begin},
+          layout.positions,
+          layout.normals,
           layout.joints + std::size_t{piece.begin} * kInfluences,
-          layout.weights + std::size_t{piece.begin} * kInfluences,
+          layout.weights,
           positions_out + 3 * std::size_t{piece.out_begin},
           kNormals ? normals_out + 3 * std::size_t{piece.out_begin} : nullptr};
 }

@@ -17,6 +17,7 @@ namespace {
 // AVX2 + FMA: one vertex at a time, a matrix in two 256-bit halves
 // ([c0 c1] and [c2 c3]).
 
+// `weights` at the vertex's slot 0 in the blocked array (deformer_internal.h).
 template <int kInfluences>
 BULGEKIT_AVX2 inline void blendAvx2(const float* palette, const std::uint16_t* joints,
                                     const float* weights, __m256& low, __m256& high) {
@@ -26,7 +27,7 @@ BULGEKIT_AVX2 inline void blendAvx2(const float* palette, const std::uint16_t* j
   high = _mm256_mul_ps(_mm256_load_ps(m + 8), w);
   for (int s = 1; s < kInfluences; ++s) {
     m = palette + 16 * std::size_t{joints[s]};
-    w = _mm256_broadcast_ss(weights + s);
+    w = _mm256_broadcast_ss(weights + s * kBlock);
     low = _mm256_fmadd_ps(_mm256_load_ps(m), w, low);
     high = _mm256_fmadd_ps(_mm256_load_ps(m + 8), w, high);
   }
@@ -83,7 +84,8 @@ BULGEKIT_AVX2 inline __m128 normaliseAvx2(__m128 v) {
 // vertex's slots in a canonical order, so such runs are the rule on a real
 // mesh): each matrix element is one broadcast for all eight, and the vertices
 // are processed as structure of arrays, x, y, z and each slot's weight one
-// register of eight lanes. The transform-then-blend
+// register of eight lanes, loaded as they are stored (a group is half a block
+// of the blocked arrays). The transform-then-blend
 //   out = Σ_s w_s · (P_s · v)
 // is 12 FMAs per slot for eight vertices, where the one-vertex path spends 2
 // per slot per vertex on the blend plus the transform and its lane shuffles.
@@ -101,12 +103,18 @@ BULGEKIT_AVX2 inline Aos8 loadAos8(const float* at) {
   return {_mm256_loadu_ps(at), _mm256_loadu_ps(at + 8), _mm256_loadu_ps(at + 16)};
 }
 
-BULGEKIT_AVX2 inline Aos8 fmaddAos8(__m256 amount, Aos8 delta, Aos8 v) {
-  return {_mm256_fmadd_ps(amount, delta.a, v.a), _mm256_fmadd_ps(amount, delta.b, v.b),
-          _mm256_fmadd_ps(amount, delta.c, v.c)};
+// Eight vertices' vectors from a blocked array, at the first one's x.
+BULGEKIT_AVX2 inline Soa8 loadBlocked8(const float* at) {
+  return {_mm256_loadu_ps(at), _mm256_loadu_ps(at + kBlock), _mm256_loadu_ps(at + 2 * kBlock)};
 }
 
-// Vertices 0..3 in the low 128-bit lanes and 4..7 in the high ones.
+BULGEKIT_AVX2 inline Soa8 fmaddSoa8(__m256 amount, Soa8 delta, Soa8 v) {
+  return {_mm256_fmadd_ps(amount, delta.x, v.x), _mm256_fmadd_ps(amount, delta.y, v.y),
+          _mm256_fmadd_ps(amount, delta.z, v.z)};
+}
+
+// Vertices 0..3 in the low 128-bit lanes and 4..7 in the high ones: the
+// vertex order of a blocked array's eight lanes.
 BULGEKIT_AVX2 inline Soa8 toSoa8(Aos8 v) {
   const __m256 m03 = _mm256_permute2f128_ps(v.a, v.b, 0x30);  // x0y0z0x1 | x4y4z4x5
   const __m256 m14 = _mm256_permute2f128_ps(v.a, v.c, 0x21);  // y1z1x2y2 | y5z5x6y6
@@ -140,26 +148,6 @@ BULGEKIT_AVX2 inline bool sameJoints8(const std::uint16_t* joints) {
   const __m256i equal =
       _mm256_and_si256(_mm256_cmpeq_epi64(a, expected), _mm256_cmpeq_epi64(b, expected));
   return _mm256_movemask_epi8(equal) == -1;
-}
-
-// Slot s's weight of eight vertices (4 weights each) in register s.
-BULGEKIT_AVX2 inline void slotWeights8(const float* weights, __m256 slot[4]) {
-  auto pair = [weights](int low, int high) BULGEKIT_AVX2 {
-    return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(weights + 4 * low)),
-                                _mm_loadu_ps(weights + 4 * high), 1);
-  };
-  const __m256 w0 = pair(0, 4);
-  const __m256 w1 = pair(1, 5);
-  const __m256 w2 = pair(2, 6);
-  const __m256 w3 = pair(3, 7);
-  const __m256 t0 = _mm256_unpacklo_ps(w0, w1);  // v0s0 v1s0 v0s1 v1s1 | v4 v5 ...
-  const __m256 t1 = _mm256_unpackhi_ps(w0, w1);  // v0s2 v1s2 v0s3 v1s3 | ...
-  const __m256 t2 = _mm256_unpacklo_ps(w2, w3);
-  const __m256 t3 = _mm256_unpackhi_ps(w2, w3);
-  slot[0] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
-  slot[1] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
-  slot[2] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
-  slot[3] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
 }
 
 // The four matrices of a group's joints with every element broadcast over
@@ -265,7 +253,9 @@ BULGEKIT_AVX2 inline void blendTransformBoth8(const ExpandedMatrices<8>& matrice
 }
 
 // Compact fields (β, γ per vertex) evaluated at the rest positions and added.
-BULGEKIT_AVX2 inline Soa8 addCompact8(Soa8 p, const Soa8& rest, const FieldRef& ref, __m256 amount,
+// Soa8 by value: a reference would give `rest` an address, and GCC 12 then
+// keeps it on the stack and copies it through general registers.
+BULGEKIT_AVX2 inline Soa8 addCompact8(Soa8 p, Soa8 rest, const FieldRef& ref, __m256 amount,
                                       const float* pairs) {
   // β0γ0β1γ1 β2γ2β3γ3 | β4γ4β5γ5 β6γ6β7γ7, reordered into vertex order per lane.
   const __m256 first =
@@ -283,58 +273,60 @@ BULGEKIT_AVX2 inline Soa8 addCompact8(Soa8 p, const Soa8& rest, const FieldRef& 
   return {component(p.x, rest.x, 0), component(p.y, rest.y, 1), component(p.z, rest.z, 2)};
 }
 
-// Eight vertices' rest positions plus Σ A · field, as structure of arrays.
-// Full fields are added in the positions' own interleaved layout (three FMAs
-// for eight vertices), before the one transpose; compact ones need the rest
-// positions, lane-parallel (the same transpose when there is no full field,
-// as with most bulges).
-BULGEKIT_AVX2 inline Soa8 movedPositions8(const float* positions, const FieldRef* refs,
+// Eight vertices' rest positions (at the first one's x in the blocked array)
+// plus Σ A · field, as structure of arrays. A full field's deltas are
+// interleaved (x y z per vertex) and transposed; a compact field is
+// evaluated at the rest positions, lane-parallel.
+BULGEKIT_AVX2 inline Soa8 movedPositions8(const float* rest_at, const FieldRef* refs,
                                           std::uint32_t refs_count, const float* amounts,
                                           std::size_t k) {
-  const Aos8 rest = loadAos8(positions);
-  Aos8 sum = rest;
-  bool compact = false;
-  bool full = false;
+  const Soa8 rest = loadBlocked8(rest_at);
+  // Away from bulges (most groups) the loads are the result: this return
+  // keeps GCC 12 from copying them through the stack for the loop below.
+  if (refs_count == 0) return rest;
+  Soa8 p = rest;
   for (std::uint32_t r = 0; r < refs_count; ++r) {
+    const __m256 amount = _mm256_broadcast_ss(amounts + refs[r].field);
     if (refs[r].compact) {
-      compact = true;
-      continue;
-    }
-    full = true;
-    sum = fmaddAos8(_mm256_broadcast_ss(amounts + refs[r].field),
-                    loadAos8(refs[r].positions + 3 * k), sum);
-  }
-  Soa8 p = toSoa8(sum);
-  if (compact) {
-    const Soa8 rest_soa = full ? toSoa8(rest) : p;
-    for (std::uint32_t r = 0; r < refs_count; ++r) {
-      if (!refs[r].compact) continue;
-      p = addCompact8(p, rest_soa, refs[r], _mm256_broadcast_ss(amounts + refs[r].field),
-                      refs[r].positions + 2 * k);
+      p = addCompact8(p, rest, refs[r], amount, refs[r].positions + 2 * k);
+    } else {
+      p = fmaddSoa8(amount, toSoa8(loadAos8(refs[r].positions + 3 * k)), p);
     }
   }
   return p;
 }
 
+// Eight vertices' normals (at the first one's x in the blocked array) plus
+// Σ A · normal field, as structure of arrays.
+BULGEKIT_AVX2 inline Soa8 movedNormals8(const float* rest_at, const FieldRef* refs,
+                                        std::uint32_t refs_count, const float* amounts,
+                                        std::size_t k) {
+  Soa8 n = loadBlocked8(rest_at);
+  if (refs_count == 0) return n;  // as in movedPositions8
+  for (std::uint32_t r = 0; r < refs_count; ++r) {
+    n = fmaddSoa8(_mm256_broadcast_ss(amounts + refs[r].field),
+                  toSoa8(loadAos8(refs[r].normals + 3 * k)), n);
+  }
+  return n;
+}
+
+// A group of eight vertices: `weights`, `positions` and `normals` at its
+// first vertex in the blocked arrays, k its first vertex in the piece.
 template <bool kNormals>
 BULGEKIT_AVX2 inline void soaGroup8(const ExpandedMatrices<8>& matrices, const float* weights,
                                     const float* positions, const float* normals,
                                     const FieldRef* refs, std::uint32_t refs_count,
                                     const float* amounts, std::size_t k, float* out, float* nout) {
   __m256 slot[4];
-  slotWeights8(weights, slot);
+  for (int s = 0; s < 4; ++s) slot[s] = _mm256_loadu_ps(weights + s * kBlock);
   const Soa8 p = movedPositions8(positions, refs, refs_count, amounts, k);
   if constexpr (!kNormals) {
     storeAos8(blendTransform8(matrices, slot, p), out);
   } else {
-    Aos8 n = loadAos8(normals);
-    for (std::uint32_t r = 0; r < refs_count; ++r) {
-      n = fmaddAos8(_mm256_broadcast_ss(amounts + refs[r].field), loadAos8(refs[r].normals + 3 * k),
-                    n);
-    }
     Soa8 moved;
     Soa8 q;
-    blendTransformBoth8(matrices, slot, p, toSoa8(n), moved, q);
+    blendTransformBoth8(matrices, slot, p, movedNormals8(normals, refs, refs_count, amounts, k),
+                        moved, q);
     storeAos8(moved, out);
     const __m256 length2 =
         _mm256_fmadd_ps(q.x, q.x, _mm256_fmadd_ps(q.y, q.y, _mm256_mul_ps(q.z, q.z)));
@@ -345,15 +337,21 @@ BULGEKIT_AVX2 inline void soaGroup8(const ExpandedMatrices<8>& matrices, const f
   }
 }
 
+// x y z of a vector of the blocked arrays (at its x), the fourth lane zero.
+BULGEKIT_AVX2 inline __m128 loadBlocked1(const float* at) {
+  return _mm_setr_ps(at[0], at[kBlock], at[2 * kBlock], 0.0f);
+}
+
 // One vertex: the blended matrix in two 256-bit halves, then the transform.
+// `weights`, `positions` and `normals` at the vertex in the blocked arrays.
 template <int kInfluences, bool kNormals>
 BULGEKIT_AVX2 inline void vertexAvx2(const float* palette, const std::uint16_t* joints,
                                      const float* weights, const float* positions,
                                      const float* normals, const FieldRef* refs,
                                      std::uint32_t refs_count, const float* amounts, std::size_t k,
                                      bool last_vertex, float* out, float* nout) {
-  __m128 v = _mm_loadu_ps(positions);
-  __m128 n = kNormals ? _mm_loadu_ps(normals) : _mm_setzero_ps();
+  __m128 v = loadBlocked1(positions);
+  __m128 n = kNormals ? loadBlocked1(normals) : _mm_setzero_ps();
   const __m128 rest = v;
   for (std::uint32_t r = 0; r < refs_count; ++r) {
     const FieldRef& ref = refs[r];
@@ -379,23 +377,26 @@ BULGEKIT_AVX2 void avx2Pieces(const FrameLayout& layout, const float* palette, c
   ExpandedMatrices<8> matrices;
   for (std::size_t p = first; p < last; ++p) {
     const PieceArrays a = pieceArrays<kInfluences, kNormals>(layout, p, positions_out, normals_out);
-    // Groups of eight from the piece's start; a group whose vertices do not
-    // share their joints (and the piece's last few) go one vertex at a time.
+    // Groups of eight that lie in one block (eight-aligned in internal
+    // order) and share their joints; the other vertices one at a time.
     for (std::size_t k = 0; k < a.count;) {
-      const std::size_t group_end = std::min(a.count, k + 8);
-      if (kInfluences == 4 && group_end == k + 8 && sameJoints8(a.joints + k * kInfluences)) {
-        soaGroup8<kNormals>(expandMatrices(matrices, palette, a.joints + k * kInfluences),
-                            a.weights + k * kInfluences, a.positions + 3 * k, a.normals + 3 * k,
-                            a.refs, a.refs_count, amounts, k, a.out + 3 * k,
-                            kNormals ? a.nout + 3 * k : nullptr);
-        k = group_end;
+      const std::size_t i = a.begin + k;
+      const std::uint16_t* joints = a.joints + k * kInfluences;
+      if (kInfluences == 4 && i % 8 == 0 && k + 8 <= a.count && sameJoints8(joints)) {
+        soaGroup8<kNormals>(expandMatrices(matrices, palette, joints),
+                            a.weights + weightAt(i, kInfluences), a.positions + vectorAt(i),
+                            a.normals + vectorAt(i), a.refs, a.refs_count, amounts, k,
+                            a.out + 3 * k, kNormals ? a.nout + 3 * k : nullptr);
+        k += 8;
         continue;
       }
-      for (; k < group_end; ++k) {
+      const std::size_t stop = std::min(a.count, k + 8 - i % 8);
+      for (; k < stop; ++k) {
+        const std::size_t v = a.begin + k;
         vertexAvx2<kInfluences, kNormals>(
-            palette, a.joints + k * kInfluences, a.weights + k * kInfluences, a.positions + 3 * k,
-            a.normals + 3 * k, a.refs, a.refs_count, amounts, k, k + 1 == a.count, a.out + 3 * k,
-            kNormals ? a.nout + 3 * k : nullptr);
+            palette, a.joints + k * kInfluences, a.weights + weightAt(v, kInfluences),
+            a.positions + vectorAt(v), a.normals + vectorAt(v), a.refs, a.refs_count, amounts, k,
+            k + 1 == a.count, a.out + 3 * k, kNormals ? a.nout + 3 * k : nullptr);
       }
     }
   }

@@ -2,6 +2,7 @@
 // they share their joints, four at a time elsewhere.
 #include <immintrin.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 
@@ -18,6 +19,7 @@ namespace {
 // transpose of 128-bit lanes, and the four results (x y z 0 each) are packed
 // into 12 floats for one masked store.
 
+// `weights` at the vertex's slot 0 in the blocked array (deformer_internal.h).
 template <int kInfluences>
 BULGEKIT_AVX512 inline __m512 blendAvx512(const float* palette, const std::uint16_t* joints,
                                           const float* weights) {
@@ -25,7 +27,7 @@ BULGEKIT_AVX512 inline __m512 blendAvx512(const float* palette, const std::uint1
                            _mm512_set1_ps(weights[0]));
   for (int s = 1; s < kInfluences; ++s) {
     m = _mm512_fmadd_ps(_mm512_load_ps(palette + 16 * std::size_t{joints[s]}),
-                        _mm512_set1_ps(weights[s]), m);
+                        _mm512_set1_ps(weights[s * kBlock]), m);
   }
   return m;
 }
@@ -81,6 +83,11 @@ struct Avx512Constants {
   // coordinate: 1 for a point, 0 for a normal) in the last.
   __m512i spread[4];
   __m512i pack;  // x y z of four vertices (x y z 0 each) into 12 consecutive floats
+  // Four vertices' x (y) lanes of a blocked array into x y _ x y _ ..., then
+  // their z lanes into the gaps: 12 consecutive floats, then zeros (a z lane
+  // past the four).
+  __m512i interleave_xy;
+  __m512i interleave_z;
   // For compact fields: x y z repeated four times, and β (γ) of four (β, γ)
   // pairs, each repeated over its vertex's three lanes.
   __m512i repeat3;
@@ -96,14 +103,14 @@ BULGEKIT_AVX512 inline Avx512Constants avx512Constants() {
                                     b + 2, 12, 12, 12, 12);
   }
   c.pack = _mm512_setr_epi32(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, 0, 0, 0, 0);
+  c.interleave_xy = _mm512_setr_epi32(0, 16, 0, 1, 17, 0, 2, 18, 0, 3, 19, 0, 0, 0, 0, 0);
+  c.interleave_z = _mm512_setr_epi32(0, 1, 16, 3, 4, 17, 6, 7, 18, 9, 10, 19, 31, 31, 31, 31);
   c.repeat3 = _mm512_setr_epi32(0, 1, 2, 0, 1, 2, 0, 1, 2, 0, 1, 2, 0, 0, 0, 0);
   c.betas = _mm512_setr_epi32(0, 0, 0, 2, 2, 2, 4, 4, 4, 6, 6, 6, 0, 0, 0, 0);
   c.gammas = _mm512_setr_epi32(1, 1, 1, 3, 3, 3, 5, 5, 5, 7, 7, 7, 1, 1, 1, 1);
   return c;
 }
 
-// Four vertices (fewer at a piece's end: `mask` covers 3 floats per vertex,
-// and the joints and weights beyond them are padding with weight 0).
 // compactDelta for up to four vertices given as 12 packed floats (x y z ...),
 // the result packed the same way. `pairs` masks the (β, γ) floats present.
 BULGEKIT_AVX512 inline __m512 compactDeltaAvx512(const Avx512Constants& c, const FieldRef& ref,
@@ -116,6 +123,20 @@ BULGEKIT_AVX512 inline __m512 compactDeltaAvx512(const Avx512Constants& c, const
                          _mm512_mul_ps(permute(c.gammas, bg), axis));
 }
 
+// `count` vertices (1 to 4) of one block, as 12 packed floats x y z ...,
+// from a blocked array at the first one's x; the rest zero.
+BULGEKIT_AVX512 inline __m512 loadPacked4(const Avx512Constants& c, const float* at,
+                                          __mmask16 lanes) {
+  const __m512 xy = _mm512_permutex2var_ps(_mm512_maskz_loadu_ps(lanes, at), c.interleave_xy,
+                                           _mm512_maskz_loadu_ps(lanes, at + kBlock));
+  return _mm512_permutex2var_ps(xy, c.interleave_z, _mm512_maskz_loadu_ps(lanes, at + 2 * kBlock));
+}
+
+// One to four vertices of one block (`count`; `mask` covers 3 floats per
+// vertex). `weights`, `positions` and `normals` at the first one in the
+// blocked arrays, k its index in the piece. Beyond `count` the last
+// vertex's joints and weights are blended again, so that nothing past the
+// arrays is read; those lanes are not stored.
 template <int kInfluences, bool kNormals>
 BULGEKIT_AVX512 inline void groupAvx512(const Avx512Constants& c, const float* palette,
                                         const std::uint16_t* joints, const float* weights,
@@ -125,8 +146,9 @@ BULGEKIT_AVX512 inline void groupAvx512(const Avx512Constants& c, const float* p
                                         float* out, float* nout) {
   const auto mask = static_cast<__mmask16>((1u << (3 * count)) - 1);
   const auto pairs = static_cast<__mmask16>((1u << (2 * count)) - 1);
-  __m512 v = _mm512_maskz_loadu_ps(mask, positions);
-  __m512 n = kNormals ? _mm512_maskz_loadu_ps(mask, normals) : _mm512_setzero_ps();
+  const auto lanes = static_cast<__mmask16>((1u << count) - 1);
+  __m512 v = loadPacked4(c, positions, lanes);
+  __m512 n = kNormals ? loadPacked4(c, normals, lanes) : _mm512_setzero_ps();
   const __m512 rest = v;
   for (std::uint32_t r = 0; r < refs_count; ++r) {
     const FieldRef& ref = refs[r];
@@ -139,12 +161,14 @@ BULGEKIT_AVX512 inline void groupAvx512(const Avx512Constants& c, const float* p
       n = _mm512_fmadd_ps(a, _mm512_maskz_loadu_ps(mask, ref.normals + 3 * k), n);
     }
   }
-  const __m512 m0 = blendAvx512<kInfluences>(palette, joints, weights);
-  const __m512 m1 = blendAvx512<kInfluences>(palette, joints + kInfluences, weights + kInfluences);
-  const __m512 m2 =
-      blendAvx512<kInfluences>(palette, joints + 2 * kInfluences, weights + 2 * kInfluences);
-  const __m512 m3 =
-      blendAvx512<kInfluences>(palette, joints + 3 * kInfluences, weights + 3 * kInfluences);
+  auto blend = [&](std::size_t g) BULGEKIT_AVX512 {
+    g = std::min(g, count - 1);
+    return blendAvx512<kInfluences>(palette, joints + g * kInfluences, weights + g);
+  };
+  const __m512 m0 = blend(0);
+  const __m512 m1 = blend(1);
+  const __m512 m2 = blend(2);
+  const __m512 m3 = blend(3);
   // Lanes 12..15 are zero (masked loads): a point's fourth coordinate is 1.
   const __m512 point = _mm512_mask_mov_ps(v, static_cast<__mmask16>(0xF000), _mm512_set1_ps(1.0f));
   const __m512 result = sumLanes4(_mm512_mul_ps(m0, permute(c.spread[0], point)),
@@ -165,7 +189,8 @@ BULGEKIT_AVX512 inline void groupAvx512(const Avx512Constants& c, const float* p
 // binding puts every vertex's slots in a canonical order so that vertices with
 // the same joints match). Then each matrix element is one broadcast for all
 // sixteen, and the vertices are processed as structure-of-arrays: x, y, z and
-// each weight one register of sixteen lanes. The transform-then-blend
+// each weight one register of sixteen lanes, loaded as they are stored (a
+// group is one block of the blocked arrays). The transform-then-blend
 //   out = Σ_s w_s · (P_s · v)
 // is 12 FMAs per slot for sixteen vertices, against 4 per slot per vertex
 // (plus lane shuffles) above.
@@ -175,10 +200,6 @@ struct SoaConstants {
   __m512i gather_c[3];    // ... completed from the last 16
   __m512i scatter_xy[3];  // output block b: x and y lanes
   __m512i scatter_z[3];   // ... completed with z
-  __m512i slots_01;       // weights: slots 0 and 1 of eight vertices
-  __m512i slots_23;       // slots 2 and 3
-  __m512i low_halves;     // lanes 0..7 of two registers
-  __m512i high_halves;    // lanes 8..15 of two registers
   __m512i evens;          // β of sixteen (β, γ) pairs
   __m512i odds;           // γ
 };
@@ -212,18 +233,6 @@ BULGEKIT_AVX512 inline SoaConstants soaConstants() {
     }
     c.scatter_z[block] = _mm512_load_si512(index);
   }
-  for (int first_slot : {0, 2}) {
-    for (int lane = 0; lane < 16; ++lane) {
-      const int slot = first_slot + lane / 8;
-      const int v = lane % 8;  // vertex within the pair of registers
-      index[lane] = (v < 4 ? 0 : 16) + 4 * (v % 4) + slot;
-    }
-    (first_slot == 0 ? c.slots_01 : c.slots_23) = _mm512_load_si512(index);
-  }
-  for (int lane = 0; lane < 16; ++lane) index[lane] = lane < 8 ? lane : 16 + lane - 8;
-  c.low_halves = _mm512_load_si512(index);
-  for (int lane = 0; lane < 16; ++lane) index[lane] = lane < 8 ? 8 + lane : 24 + lane - 8;
-  c.high_halves = _mm512_load_si512(index);
   for (int lane = 0; lane < 16; ++lane) index[lane] = 2 * lane;
   c.evens = _mm512_load_si512(index);
   for (int lane = 0; lane < 16; ++lane) index[lane] = 2 * lane + 1;
@@ -260,30 +269,45 @@ BULGEKIT_AVX512 inline void storeAos(const SoaConstants& c, const Soa3& v, float
   }
 }
 
-// Loads 16 vertices' normals (AoS) plus Σ A · normal field, as structure of arrays.
+// Sixteen vertices' vectors from a blocked array, at the first one's x.
+BULGEKIT_AVX512 inline Soa3 loadBlocked16(const float* at) {
+  return {_mm512_loadu_ps(at), _mm512_loadu_ps(at + kBlock), _mm512_loadu_ps(at + 2 * kBlock)};
+}
+
+// Sixteen vertices' interleaved deltas (x y z per vertex) of a field.
+BULGEKIT_AVX512 inline Soa3 loadDeltas16(const SoaConstants& c, const float* at) {
+  return toSoa(c, _mm512_loadu_ps(at), _mm512_loadu_ps(at + 16), _mm512_loadu_ps(at + 32));
+}
+
+BULGEKIT_AVX512 inline Soa3 fmaddSoa(__m512 amount, const Soa3& delta, const Soa3& v) {
+  return {_mm512_fmadd_ps(amount, delta.x, v.x), _mm512_fmadd_ps(amount, delta.y, v.y),
+          _mm512_fmadd_ps(amount, delta.z, v.z)};
+}
+
+// Sixteen vertices' normals (at the first one's x in the blocked array) plus
+// Σ A · normal field, as structure of arrays.
 BULGEKIT_AVX512 inline Soa3 loadNormalsSoa(const SoaConstants& c, const float* at,
                                            const FieldRef* refs, std::uint32_t refs_count,
                                            const float* amounts, std::size_t k) {
-  __m512 a = _mm512_loadu_ps(at);
-  __m512 b = _mm512_loadu_ps(at + 16);
-  __m512 d = _mm512_loadu_ps(at + 32);
+  Soa3 n = loadBlocked16(at);
+  if (refs_count == 0) return n;  // as in loadPositionsSoa
   for (std::uint32_t r = 0; r < refs_count; ++r) {
-    const __m512 amount = _mm512_set1_ps(amounts[refs[r].field]);
-    const float* field = refs[r].normals + 3 * k;
-    a = _mm512_fmadd_ps(amount, _mm512_loadu_ps(field), a);
-    b = _mm512_fmadd_ps(amount, _mm512_loadu_ps(field + 16), b);
-    d = _mm512_fmadd_ps(amount, _mm512_loadu_ps(field + 32), d);
+    n = fmaddSoa(_mm512_set1_ps(amounts[refs[r].field]), loadDeltas16(c, refs[r].normals + 3 * k),
+                 n);
   }
-  return toSoa(c, a, b, d);
+  return n;
 }
 
-// Loads 16 vertices' positions plus Σ A · field, as structure of arrays. A
-// compact field is evaluated at the rest positions, lane-parallel.
+// Sixteen vertices' rest positions (at the first one's x in the blocked
+// array) plus Σ A · field, as structure of arrays. A compact field is
+// evaluated at the rest positions, lane-parallel.
 BULGEKIT_AVX512 inline Soa3 loadPositionsSoa(const SoaConstants& c, const float* at,
                                              const FieldRef* refs, std::uint32_t refs_count,
                                              const float* amounts, std::size_t k) {
-  const Soa3 rest =
-      toSoa(c, _mm512_loadu_ps(at), _mm512_loadu_ps(at + 16), _mm512_loadu_ps(at + 32));
+  const Soa3 rest = loadBlocked16(at);
+  // Away from bulges (most groups) the loads are the result: this return
+  // keeps GCC 12 from copying them through the stack for the loop below.
+  if (refs_count == 0) return rest;
   Soa3 p = rest;
   for (std::uint32_t r = 0; r < refs_count; ++r) {
     const FieldRef& ref = refs[r];
@@ -302,12 +326,9 @@ BULGEKIT_AVX512 inline Soa3 loadPositionsSoa(const SoaConstants& c, const float*
                _mm512_fmadd_ps(beta, _mm512_sub_ps(rest.z, _mm512_set1_ps(ref.origin[2])),
                                _mm512_mul_ps(gamma, _mm512_set1_ps(ref.axis[2])))};
     } else {
-      const float* field = ref.positions + 3 * k;
-      delta = toSoa(c, _mm512_loadu_ps(field), _mm512_loadu_ps(field + 16),
-                    _mm512_loadu_ps(field + 32));
+      delta = loadDeltas16(c, ref.positions + 3 * k);
     }
-    p = {_mm512_fmadd_ps(amount, delta.x, p.x), _mm512_fmadd_ps(amount, delta.y, p.y),
-         _mm512_fmadd_ps(amount, delta.z, p.z)};
+    p = fmaddSoa(amount, delta, p);
   }
   return p;
 }
@@ -362,6 +383,8 @@ BULGEKIT_AVX512 inline void blendTransformBoth16(const float* palette, const std
   }
 }
 
+// A block of sixteen vertices: `weights`, `positions` and `normals` at its
+// first vertex in the blocked arrays, k its first vertex in the piece.
 template <bool kNormals>
 BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palette,
                                        const std::uint16_t* joints, const float* weights,
@@ -370,17 +393,9 @@ BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palet
                                        const float* amounts, std::size_t k, float* out,
                                        float* nout) {
   // Slot s of the sixteen vertices, one register per slot.
-  const __m512 w0 = _mm512_loadu_ps(weights);
-  const __m512 w1 = _mm512_loadu_ps(weights + 16);
-  const __m512 w2 = _mm512_loadu_ps(weights + 32);
-  const __m512 w3 = _mm512_loadu_ps(weights + 48);
-  const __m512 u = _mm512_permutex2var_ps(w0, c.slots_01, w1);
-  const __m512 v = _mm512_permutex2var_ps(w0, c.slots_23, w1);
-  const __m512 u2 = _mm512_permutex2var_ps(w2, c.slots_01, w3);
-  const __m512 v2 = _mm512_permutex2var_ps(w2, c.slots_23, w3);
-  const __m512 slot[4] = {
-      _mm512_permutex2var_ps(u, c.low_halves, u2), _mm512_permutex2var_ps(u, c.high_halves, u2),
-      _mm512_permutex2var_ps(v, c.low_halves, v2), _mm512_permutex2var_ps(v, c.high_halves, v2)};
+  const __m512 slot[4] = {_mm512_loadu_ps(weights), _mm512_loadu_ps(weights + kBlock),
+                          _mm512_loadu_ps(weights + 2 * kBlock),
+                          _mm512_loadu_ps(weights + 3 * kBlock)};
 
   const Soa3 p = loadPositionsSoa(c, positions, refs, refs_count, amounts, k);
   if constexpr (!kNormals) {
@@ -408,36 +423,26 @@ BULGEKIT_AVX512 void avx512Pieces(const FrameLayout& layout, const float* palett
   const SoaConstants soa = soaConstants();
   for (std::size_t p = first; p < last; ++p) {
     const PieceArrays a = pieceArrays<kInfluences, kNormals>(layout, p, positions_out, normals_out);
-    auto group4 = [&](std::size_t k) BULGEKIT_AVX512 {
-      groupAvx512<kInfluences, kNormals>(c, palette, a.joints + k * kInfluences,
-                                         a.weights + k * kInfluences, a.positions + 3 * k,
-                                         a.normals + 3 * k, a.refs, a.refs_count, amounts, k, 4,
-                                         a.out + 3 * k, kNormals ? a.nout + 3 * k : nullptr);
-    };
-    std::size_t k = 0;
-    while (k + 16 <= a.count) {
-      if (kInfluences == 4 && sameJoints16(a.joints + k * kInfluences)) {
-        soaGroup16<kNormals>(soa, palette, a.joints + k * kInfluences, a.weights + k * kInfluences,
-                             a.positions + 3 * k, a.normals + 3 * k, a.refs, a.refs_count, amounts,
-                             k, a.out + 3 * k, kNormals ? a.nout + 3 * k : nullptr);
-      } else {
-        for (std::size_t g = 0; g < 16; g += 4) group4(k + g);
+    // Blocks of sixteen that lie in the piece and share their joints; the
+    // other vertices four at a time, in runs that stay inside one block
+    // (four-aligned in internal order).
+    for (std::size_t k = 0; k < a.count;) {
+      const std::size_t i = a.begin + k;
+      const std::uint16_t* joints = a.joints + k * kInfluences;
+      if (kInfluences == 4 && i % kBlock == 0 && k + kBlock <= a.count && sameJoints16(joints)) {
+        soaGroup16<kNormals>(soa, palette, joints, a.weights + weightAt(i, kInfluences),
+                             a.positions + vectorAt(i), a.normals + vectorAt(i), a.refs,
+                             a.refs_count, amounts, k, a.out + 3 * k,
+                             kNormals ? a.nout + 3 * k : nullptr);
+        k += kBlock;
+        continue;
       }
-      k += 16;
-    }
-    for (; k + 4 <= a.count; k += 4) group4(k);
-    if (k < a.count) {
-      // The last one to three vertices: pad their influences with weight 0 on
-      // joint 0 rather than read past the arrays.
-      const std::size_t rest = a.count - k;
-      std::uint16_t tail_joints[4 * kInfluences] = {};
-      float tail_weights[4 * kInfluences] = {};
-      std::memcpy(tail_joints, a.joints + k * kInfluences,
-                  rest * kInfluences * sizeof(std::uint16_t));
-      std::memcpy(tail_weights, a.weights + k * kInfluences, rest * kInfluences * sizeof(float));
-      groupAvx512<kInfluences, kNormals>(c, palette, tail_joints, tail_weights, a.positions + 3 * k,
-                                         a.normals + 3 * k, a.refs, a.refs_count, amounts, k, rest,
-                                         a.out + 3 * k, kNormals ? a.nout + 3 * k : nullptr);
+      const std::size_t count = std::min(a.count - k, 4 - i % 4);
+      groupAvx512<kInfluences, kNormals>(c, palette, joints, a.weights + weightAt(i, kInfluences),
+                                         a.positions + vectorAt(i), a.normals + vectorAt(i), a.refs,
+                                         a.refs_count, amounts, k, count, a.out + 3 * k,
+                                         kNormals ? a.nout + 3 * k : nullptr);
+      k += count;
     }
   }
 }

@@ -55,7 +55,7 @@ namespace {
   for (std::size_t s = 0; s < influences; ++s) {
     joints_out[s] = static_cast<std::uint16_t>(keys[s] >> 33);
     const auto bits = static_cast<std::uint32_t>(keys[s]);
-    std::memcpy(&weights_out[s], &bits, sizeof bits);
+    std::memcpy(&weights_out[s * kBlock], &bits, sizeof bits);
   }
 }
 
@@ -94,7 +94,7 @@ void canonicalSlots4(const std::uint16_t* joints, const float* weights, std::siz
   for (int s = 0; s < 4; ++s) {
     joints_out[s] = static_cast<std::uint16_t>(keys[s] >> 33);
     const auto out = static_cast<std::uint32_t>(keys[s]);
-    std::memcpy(&weights_out[s], &out, sizeof out);
+    std::memcpy(&weights_out[s * kBlock], &out, sizeof out);
   }
 }
 
@@ -191,19 +191,19 @@ void sortChunk(const SkinnedMeshView& mesh, std::size_t first, std::size_t last,
   for (std::size_t v = first; v < last; ++v) {
     const std::size_t i = slot[dominant[v]]++;
     order[i] = static_cast<std::uint32_t>(v);
-    std::memcpy(positions_out + 3 * i, positions + 3 * v, 3 * sizeof(float));
+    storeBlocked(positions_out + vectorAt(i), load3(positions + 3 * v));
     if (normals != nullptr) {
-      std::memcpy(normals_out + 3 * i, normals + 3 * v, 3 * sizeof(float));
+      storeBlocked(normals_out + vectorAt(i), load3(normals + 3 * v));
     } else {
-      store3(normals_out + 3 * i,
-             rest_normal_sums == nullptr ? Vec3{} : unit(load3(rest_normal_sums + 3 * v)));
+      storeBlocked(normals_out + vectorAt(i),
+                   rest_normal_sums == nullptr ? Vec3{} : unit(load3(rest_normal_sums + 3 * v)));
     }
     if constexpr (kInfluences == 4) {
       canonicalSlots4(joints + 4 * v, weights + 4 * v, joint_count, joints_out + 4 * i,
-                      weights_out + 4 * i);
+                      weights_out + weightAt(i, 4));
     } else {
       canonicalSlots(joints + v * slots, weights + v * slots, slots, joint_count,
-                     joints_out + i * slots, weights_out + i * slots);
+                     joints_out + i * slots, weights_out + weightAt(i, slots));
     }
   }
 }
@@ -233,12 +233,19 @@ void sortVertices(const SkinnedMeshView& mesh, const VertexScan& scan, std::size
     }
   }
   data.order = Buffer<std::uint32_t>(n);
-  data.positions = Buffer<float>(3 * n + kPadFloats);
-  data.normals = Buffer<float>(3 * n + kPadFloats);
+  data.positions = Buffer<float>(blockedFloats(n, 3));
+  data.normals = Buffer<float>(blockedFloats(n, 3));
   data.joints = Buffer<std::uint16_t>(influences * n);
-  data.weights = Buffer<float>(influences * n);
-  std::fill_n(data.positions.data() + 3 * n, kPadFloats, 0.0f);
-  std::fill_n(data.normals.data() + 3 * n, kPadFloats, 0.0f);
+  data.weights = Buffer<float>(blockedFloats(n, influences));
+  // The last block's unused lanes, which whole-block loads read.
+  const std::size_t last_block = n / kBlock * kBlock;
+  if (last_block < n) {
+    const std::size_t vectors = vectorAt(last_block);
+    std::fill_n(data.positions.data() + vectors, data.positions.size() - vectors, 0.0f);
+    std::fill_n(data.normals.data() + vectors, data.normals.size() - vectors, 0.0f);
+    const std::size_t weights = weightAt(last_block, influences);
+    std::fill_n(data.weights.data() + weights, data.weights.size() - weights, 0.0f);
+  }
   forChunks(pool, n, kSortChunk, [&](std::size_t first, std::size_t last) {
     std::uint32_t* slot = next.data() + first / kSortChunk * sort_joints;
     if (influences == 4) {
