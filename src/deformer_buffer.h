@@ -13,6 +13,7 @@
 namespace bulgekit::detail {
 
 inline constexpr std::size_t kHugePage = std::size_t{2} << 20;
+inline constexpr std::size_t kCacheLine = 64;
 
 // Asks Linux to back the whole huge pages inside [data, data + bytes) with
 // transparent huge pages; only advice, and nothing elsewhere.
@@ -44,7 +45,10 @@ class Buffer {
       block = std::aligned_alloc(kHugePage, (bytes + kHugePage - 1) / kHugePage * kHugePage);
       if (block != nullptr) adviseHugePages(block, bytes);
     }
-    if (block == nullptr) block = std::malloc(bytes);
+    // Whole cache lines at least, so that a block of the blocked arrays
+    // (deformer_internal.h) is whole lines for its loads and prefetches.
+    if (block == nullptr)
+      block = std::aligned_alloc(kCacheLine, (bytes + kCacheLine - 1) / kCacheLine * kCacheLine);
     if (block == nullptr) throw std::bad_alloc();  // as a std::vector would
     data_ = static_cast<T*>(block);
   }

@@ -415,6 +415,25 @@ BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palet
   }
 }
 
+// How far ahead, in vertices of internal order, the positions-only block
+// path prefetches (docs/deformer.md, "Kernels").
+constexpr std::size_t kPrefetchAhead = 256;
+
+// Prefetches the block kPrefetchAhead vertices past block i (or the last
+// block) of the positions and 4-influence weights and joints: the lines the
+// positions-only path will load there. Always inlined: GCC 12 finds a
+// function of prefetches alone free of side effects and drops its calls.
+[[gnu::always_inline]] BULGEKIT_AVX512 inline void prefetchBlock(const FrameLayout& layout,
+                                                                 std::size_t i) {
+  const std::size_t ahead = std::min(i + kPrefetchAhead, layout.vertex_count - 1) / kBlock * kBlock;
+  const auto* positions = reinterpret_cast<const char*>(layout.positions + vectorAt(ahead));
+  const auto* weights = reinterpret_cast<const char*>(layout.weights + weightAt(ahead, 4));
+  const auto* joints = reinterpret_cast<const char*>(layout.joints + 4 * ahead);
+  for (int line = 0; line < 3; ++line) _mm_prefetch(positions + kCacheLine * line, _MM_HINT_T0);
+  for (int line = 0; line < 4; ++line) _mm_prefetch(weights + kCacheLine * line, _MM_HINT_T0);
+  for (int line = 0; line < 2; ++line) _mm_prefetch(joints + kCacheLine * line, _MM_HINT_T0);
+}
+
 template <int kInfluences, bool kNormals>
 BULGEKIT_AVX512 void avx512Pieces(const FrameLayout& layout, const float* palette,
                                   const float* amounts, std::size_t first, std::size_t last,
@@ -430,6 +449,9 @@ BULGEKIT_AVX512 void avx512Pieces(const FrameLayout& layout, const float* palett
       const std::size_t i = a.begin + k;
       const std::uint16_t* joints = a.joints + k * kInfluences;
       if (kInfluences == 4 && i % kBlock == 0 && k + kBlock <= a.count && sameJoints16(joints)) {
+        // With normals the arithmetic per block is long enough for the
+        // hardware prefetcher; without, it is not (measured both ways).
+        if constexpr (!kNormals) prefetchBlock(layout, i);
         soaGroup16<kNormals>(soa, palette, joints, a.weights + weightAt(i, kInfluences),
                              a.positions + vectorAt(i), a.normals + vectorAt(i), a.refs,
                              a.refs_count, amounts, k, a.out + 3 * k,
