@@ -383,28 +383,39 @@ BULGEKIT_AVX512 inline void blendTransformBoth16(const float* palette, const std
   }
 }
 
-// A block of sixteen vertices: `weights`, `positions` and `normals` at its
-// first vertex in the blocked arrays, k its first vertex in the piece.
-template <bool kNormals>
-BULGEKIT_AVX512 inline void soaGroup16(const SoaConstants& c, const float* palette,
-                                       const std::uint16_t* joints, const float* weights,
-                                       const float* positions, const float* normals,
-                                       const FieldRef* refs, std::uint32_t refs_count,
-                                       const float* amounts, std::size_t k, float* out,
-                                       float* nout) {
-  // Slot s of the sixteen vertices, one register per slot.
-  const __m512 slot[4] = {_mm512_loadu_ps(weights), _mm512_loadu_ps(weights + kBlock),
-                          _mm512_loadu_ps(weights + 2 * kBlock),
-                          _mm512_loadu_ps(weights + 3 * kBlock)};
+// A block of sixteen vertices' inputs as structure of arrays: each slot's
+// weights, the moved rest positions and (with normals) the moved normals.
+struct BlockInputs {
+  __m512 slot[4];
+  Soa3 p;
+  Soa3 n;
+};
 
-  const Soa3 p = loadPositionsSoa(c, positions, refs, refs_count, amounts, k);
+// Loads block i of internal order (k in the piece) and adds its fields.
+template <bool kNormals>
+BULGEKIT_AVX512 inline BlockInputs loadBlock(const SoaConstants& c, const PieceArrays& a,
+                                             const float* amounts, std::size_t i, std::size_t k) {
+  const float* weights = a.weights + weightAt(i, 4);
+  BlockInputs in;
+  for (int s = 0; s < 4; ++s) in.slot[s] = _mm512_loadu_ps(weights + s * kBlock);
+  in.p = loadPositionsSoa(c, a.positions + vectorAt(i), a.refs, a.refs_count, amounts, k);
+  // Without normals n is a copy the compiler drops.
+  in.n = kNormals ? loadNormalsSoa(c, a.normals + vectorAt(i), a.refs, a.refs_count, amounts, k)
+                  : in.p;
+  return in;
+}
+
+// The block's arithmetic and stores, at its first vertex's outputs.
+template <bool kNormals>
+BULGEKIT_AVX512 inline void finishBlock(const SoaConstants& c, const float* palette,
+                                        const std::uint16_t* joints, const BlockInputs& in,
+                                        float* out, float* nout) {
   if constexpr (!kNormals) {
-    storeAos(c, blendTransform16(palette, joints, slot, p), out);
+    storeAos(c, blendTransform16(palette, joints, in.slot, in.p), out);
   } else {
     Soa3 moved;
     Soa3 q;
-    blendTransformBoth16(palette, joints, slot, p,
-                         loadNormalsSoa(c, normals, refs, refs_count, amounts, k), moved, q);
+    blendTransformBoth16(palette, joints, in.slot, in.p, in.n, moved, q);
     storeAos(c, moved, out);
     const __m512 length2 =
         _mm512_fmadd_ps(q.x, q.x, _mm512_fmadd_ps(q.y, q.y, _mm512_mul_ps(q.z, q.z)));
@@ -444,18 +455,32 @@ BULGEKIT_AVX512 void avx512Pieces(const FrameLayout& layout, const float* palett
     const PieceArrays a = pieceArrays<kInfluences, kNormals>(layout, p, positions_out, normals_out);
     // Blocks of sixteen that lie in the piece and share their joints; the
     // other vertices four at a time, in runs that stay inside one block
-    // (four-aligned in internal order).
+    // (four-aligned in internal order). Without normals, each block
+    // prefetches one further on (docs/deformer.md, "Kernels").
     for (std::size_t k = 0; k < a.count;) {
       const std::size_t i = a.begin + k;
       const std::uint16_t* joints = a.joints + k * kInfluences;
       if (kInfluences == 4 && i % kBlock == 0 && k + kBlock <= a.count && sameJoints16(joints)) {
-        // With normals the arithmetic per block is long enough for the
-        // hardware prefetcher; without, it is not (measured both ways).
-        if constexpr (!kNormals) prefetchBlock(layout, i);
-        soaGroup16<kNormals>(soa, palette, joints, a.weights + weightAt(i, kInfluences),
-                             a.positions + vectorAt(i), a.normals + vectorAt(i), a.refs,
-                             a.refs_count, amounts, k, a.out + 3 * k,
-                             kNormals ? a.nout + 3 * k : nullptr);
+        if constexpr (!kNormals) {
+          // Two blocks in a row are both loaded, their fields added, before
+          // either's arithmetic, so that the second's loads overlap the
+          // first's FMAs; with normals 32 registers are too few for two.
+          prefetchBlock(layout, i);
+          const BlockInputs first = loadBlock<false>(soa, a, amounts, i, k);
+          if (k + 2 * kBlock <= a.count && sameJoints16(joints + 4 * kBlock)) {
+            prefetchBlock(layout, i + kBlock);
+            const BlockInputs second = loadBlock<false>(soa, a, amounts, i + kBlock, k + kBlock);
+            finishBlock<false>(soa, palette, joints, first, a.out + 3 * k, nullptr);
+            finishBlock<false>(soa, palette, joints + 4 * kBlock, second, a.out + 3 * (k + kBlock),
+                               nullptr);
+            k += 2 * kBlock;
+            continue;
+          }
+          finishBlock<false>(soa, palette, joints, first, a.out + 3 * k, nullptr);
+        } else {
+          finishBlock<true>(soa, palette, joints, loadBlock<true>(soa, a, amounts, i, k),
+                            a.out + 3 * k, a.nout + 3 * k);
+        }
         k += kBlock;
         continue;
       }
