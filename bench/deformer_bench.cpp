@@ -259,7 +259,10 @@ void runFrame(benchmark::State& state, Kernel kernel, const BoundMesh& bound,
 // what it writes, with an add where the frame has its arithmetic. Joint
 // indices and weights are summed as integers so that the compiler vectorises
 // the loop without reassociating floats. Compiled once per tier, so that each
-// tier is compared with a probe that uses the same instructions.
+// tier is compared with a probe that uses the same instructions. A piece's
+// vertices in the blocked arrays (deformer_internal.h) lie within the blocks
+// around [3·begin, 3·end) and [4·begin, 4·end); the probe reads those ranges,
+// as many bytes as the frame, in the same stretch of memory.
 template <bool kNormals>
 [[gnu::always_inline]] inline void boundPiecesBody(const detail::FrameLayout& layout,
                                                    const float* amounts, std::size_t first,

@@ -253,9 +253,7 @@ BULGEKIT_AVX2 inline void blendTransformBoth8(const ExpandedMatrices<8>& matrice
 }
 
 // Compact fields (β, γ per vertex) evaluated at the rest positions and added.
-// Soa8 by value: a reference would give `rest` an address, and GCC 12 then
-// keeps it on the stack and copies it through general registers.
-BULGEKIT_AVX2 inline Soa8 addCompact8(Soa8 p, Soa8 rest, const FieldRef& ref, __m256 amount,
+BULGEKIT_AVX2 inline Soa8 addCompact8(Soa8 p, const Soa8& rest, const FieldRef& ref, __m256 amount,
                                       const float* pairs) {
   // β0γ0β1γ1 β2γ2β3γ3 | β4γ4β5γ5 β6γ6β7γ7, reordered into vertex order per lane.
   const __m256 first =

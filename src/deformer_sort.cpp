@@ -14,7 +14,7 @@ namespace {
 // A vertex's influence slots in a canonical order: by joint, used slots
 // before unused ones (weight 0), an unused slot naming the vertex's first
 // used joint. Vertices that weigh on the same joints then have the same
-// joint in every slot, which the AVX-512 kernel exploits; the sum is the same
+// joint in every slot, which the SIMD kernels exploit; the sum is the same
 // up to rounding. Unused slots may name any joint, even none of the skin's.
 // Each slot is packed into one integer key (joint, unused, weight bits) and
 // the keys sorted by a branch-free network: this runs once per vertex.
