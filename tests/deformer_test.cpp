@@ -7,8 +7,10 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "../src/deformer_internal.h"
@@ -695,6 +697,67 @@ std::vector<Kernel> availableKernels() {
     if (kernelAvailable(k)) kernels.push_back(k);
   }
   return kernels;
+}
+
+// docs/deformer.md, "Blocks": vertex i of internal order has its x at
+// vectorAt(i), y and z 16 and 32 floats on, its slot s weight at
+// weightAt(i) + 16 s; the last block's unused lanes are zero, and the arrays
+// start on a cache line.
+TEST(Deformer, RestDataIsStoredInBlocksOfSixteen) {
+  // Vertex 37 is lane 5 of block 2: 48 · 2 + 5, 16 · 4 · 2 + 5, 16 · 8 · 2 + 5.
+  EXPECT_EQ(detail::vectorAt(37), 101u);
+  EXPECT_EQ(detail::weightAt(37, 4), 133u);
+  EXPECT_EQ(detail::weightAt(37, 8), 261u);
+  for (int influences : {4, 8}) {
+    SCOPED_TRACE(testing::Message() << influences << " influences");
+    const RandomRig rig = randomRig(influences, false, 9);
+    const BindResult bound = bindOk(rig.skeleton, rig.mesh, rig.catalogue);
+    const BoundData& data = BoundMeshAccess::data(bound.bound);
+    const std::size_t n = data.vertex_count;
+    const auto slots = static_cast<std::size_t>(influences);
+    ASSERT_NE(n % detail::kBlock, 0u);  // so that the last block has unused lanes
+    ASSERT_FALSE(rig.mesh.normals.empty());
+    for (const float* array : {data.positions.data(), data.normals.data(), data.weights.data()}) {
+      EXPECT_EQ(reinterpret_cast<std::uintptr_t>(array) % 64, 0u);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t v = data.order[i];
+      for (std::size_t c = 0; c < 3; ++c) {
+        ASSERT_EQ(data.positions[detail::vectorAt(i) + c * detail::kBlock],
+                  rig.mesh.positions[3 * v + c])
+            << "vertex " << i << " component " << c;
+        ASSERT_EQ(data.normals[detail::vectorAt(i) + c * detail::kBlock],
+                  rig.mesh.normals[3 * v + c])
+            << "vertex " << i << " component " << c;
+      }
+      // The slots are in canonical order, so compare the used (joint,
+      // weight) pairs as sets.
+      std::vector<std::pair<std::uint16_t, float>> stored;
+      std::vector<std::pair<std::uint16_t, float>> given;
+      for (std::size_t s = 0; s < slots; ++s) {
+        const float w = data.weights[detail::weightAt(i, slots) + s * detail::kBlock];
+        if (w != 0) stored.emplace_back(data.joints[i * slots + s], w);
+        if (rig.mesh.weights[v * slots + s] != 0) {
+          given.emplace_back(rig.mesh.joints[v * slots + s], rig.mesh.weights[v * slots + s]);
+        }
+      }
+      std::sort(stored.begin(), stored.end());
+      std::sort(given.begin(), given.end());
+      ASSERT_EQ(stored, given) << "vertex " << i;
+    }
+    const std::size_t blocks_end = (n + detail::kBlock - 1) / detail::kBlock * detail::kBlock;
+    ASSERT_EQ(data.positions.size(), 3 * blocks_end);
+    ASSERT_EQ(data.weights.size(), slots * blocks_end);
+    for (std::size_t i = n; i < blocks_end; ++i) {
+      for (std::size_t c = 0; c < 3; ++c) {
+        EXPECT_EQ(data.positions[detail::vectorAt(i) + c * detail::kBlock], 0.0f) << i;
+        EXPECT_EQ(data.normals[detail::vectorAt(i) + c * detail::kBlock], 0.0f) << i;
+      }
+      for (std::size_t s = 0; s < slots; ++s) {
+        EXPECT_EQ(data.weights[detail::weightAt(i, slots) + s * detail::kBlock], 0.0f) << i;
+      }
+    }
+  }
 }
 
 TEST(Deformer, KernelsMatchTheScalarReference) {
