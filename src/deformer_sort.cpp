@@ -191,13 +191,15 @@ void sortChunk(const SkinnedMeshView& mesh, std::size_t first, std::size_t last,
   for (std::size_t v = first; v < last; ++v) {
     const std::size_t i = slot[dominant[v]]++;
     order[i] = static_cast<std::uint32_t>(v);
-    storeBlocked(positions_out + vectorAt(i), load3(positions + 3 * v));
+    const std::size_t at = vectorAt(i);
+    storeBlocked(positions_out + at, load3(positions + 3 * v));
+    Vec3 normal{};
     if (normals != nullptr) {
-      storeBlocked(normals_out + vectorAt(i), load3(normals + 3 * v));
-    } else {
-      storeBlocked(normals_out + vectorAt(i),
-                   rest_normal_sums == nullptr ? Vec3{} : unit(load3(rest_normal_sums + 3 * v)));
+      normal = load3(normals + 3 * v);
+    } else if (rest_normal_sums != nullptr) {
+      normal = unit(load3(rest_normal_sums + 3 * v));
     }
+    storeBlocked(normals_out + at, normal);
     if constexpr (kInfluences == 4) {
       canonicalSlots4(joints + 4 * v, weights + 4 * v, joint_count, joints_out + 4 * i,
                       weights_out + weightAt(i, 4));
